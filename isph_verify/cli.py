@@ -82,6 +82,17 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("isph-verify: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of stdout has gone (``| head``): what it read is all it wanted. Point
+        # stdout at /dev/null so the interpreter's final flush does not raise again.
+        _silence_stdout()
+        return 0
+
+
+def _silence_stdout() -> None:
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -208,3 +208,25 @@ def test_bad_disorder_input(capsys, argv, name):
     out, err = capsys.readouterr()
     assert rc == 2 and out == ""
     assert len(err.strip("\n").split("\n")) == 1 and name in err
+
+
+@pytest.mark.parametrize("argv", [["taylor"], ["taylor", "--json"]])
+def test_a_closed_stdout_is_not_a_crash(argv):
+    """`isph-verify taylor | head -1`: the reader goes away; exit 0, no traceback (never 1).
+
+    The pipe's read end is closed before the command starts, so its first write fails with
+    EPIPE deterministically (Python ignores SIGPIPE, so it is a BrokenPipeError)."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "isph_verify", *argv], stdout=w, stderr=subprocess.PIPE
+        )
+    finally:
+        os.close(w)
+    assert proc.returncode == 0, proc.stderr.decode()[-400:]
+    assert b"Traceback" not in proc.stderr

@@ -24,6 +24,7 @@ LAYERS = [
     ("isph_verify.studies.cli", 7),
     ("isph_verify.compare_cli", 7),
     ("isph_verify.cli", 7),
+    ("isph_verify.__main__", 7),
     ("isph_verify.studies.trade_cli", 7),
     ("isph_verify.studies.trade", 5),
     ("isph_verify.studies.advise", 5),
