@@ -328,18 +328,18 @@ def test_quiet_progress_writes_nothing():
 
 
 @pytest.mark.slow
-def test_quick_profile_cold_under_two_minutes(tmp_path):
-    """The README's default, from a cold cache on the 2-core machine (measured ~20-30 s)."""
+def test_quick_profile_cold(tmp_path):
+    """The README's default, from a cold cache: every job computed, none waiting (its time is
+    measured by `isph-verify bench report_quick`, not asserted here)."""
     res = build_report("quick", tmp_path / "index.html", quiet=True)
-    assert res["seconds"] < 120
     assert res["computed"] > 0 and res["cached"] == 0
     assert res["missing"] == NO_SYMPY
     assert res["counts"]["waiting"] == 0  # the quick profile has the paper's reference
 
 
 @pytest.mark.slow
-def test_full_profile_cold_under_fifteen_minutes(tmp_path):
-    """The paper's resolutions and beyond (measured ~1.5 min cold on the 2-core machine)."""
+def test_full_profile_cold(tmp_path):
+    """The paper's resolutions and beyond, with the full trade study and atlas (its time is
+    `isph-verify bench report_full_jobs2_vs_serial`)."""
     res = build_report("full", tmp_path / "index.html", quiet=True)
-    assert res["seconds"] < 15 * 60
     assert res["missing"] == NO_SYMPY and res["counts"]["waiting"] == 0

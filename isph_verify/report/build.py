@@ -103,6 +103,7 @@ def build_report(
     finally:
         executor.close()
     results.settings = profiles.settings(profile)
+    results.profile = profile
     pipeline_s = time.perf_counter() - t0
     checks = []
     mods = [section_module(sid) for sid in SECTIONS]

@@ -47,6 +47,7 @@ class Results:
     folder: Path
     entries: list[Entry] = field(default_factory=list)
     study: object = None  # the engine's StudyResult (counts, canary, executor)
+    profile: str = "quick"  # the report profile (sections that assemble a study read it)
 
     def entry(self, producer: str, **params) -> Entry | None:
         for e in self.entries:

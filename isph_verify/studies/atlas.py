@@ -579,16 +579,6 @@ def assemble(records: list[dict], profile: str) -> dict:
     }
 
 
-def atlas(params: dict) -> dict:
-    """The whole atlas of one profile, serially (the report's producer)."""
-    t0 = time.perf_counter()
-    recs = [atlas_point(p).record for p in points(params.get("profile", "quick"))]
-    out = assemble(recs, params.get("profile", "quick"))
-    out["seconds"] = time.perf_counter() - t0
-    return out
-
-
 register_producer(
     "atlas_point", atlas_point, estimate=estimate_point, version="1", canonical=canonical
 )
-register_producer("atlas", atlas, version="1")

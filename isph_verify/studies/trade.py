@@ -41,7 +41,6 @@ import math
 import os
 import resource
 import time
-from pathlib import Path
 from functools import lru_cache
 
 import numpy as np
@@ -756,27 +755,3 @@ def null_to_nan(obj):
     if isinstance(obj, list):
         return [null_to_nan(v) for v in obj]
     return float("nan") if obj is None else obj
-
-
-def trade_record(params: dict) -> dict:
-    """The report's ``trade`` job (volatile: its rows carry measured costs): the whole trade
-    study of ``params["profile"]`` as one
-    record (its cases run in a temporary folder; the engine caches this record, keyed by the
-    profile, so the study reruns only when the code or the profile changes)."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory(prefix="isph-trade-") as tmp:
-        rec, _ = run_trade(params["profile"], Path(tmp), quiet=True)
-    return nan_to_null(rec)
-
-
-register_producer(
-    "trade",
-    trade_record,
-    version="1",
-    volatile=True,
-    estimate=lambda p: {
-        "time_s": {"test": 5.0, "quick": 20.0}.get(p.get("profile"), 1800.0),
-        "memory_gb": 0.5,
-    },
-)

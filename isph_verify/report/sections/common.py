@@ -9,10 +9,12 @@ PSI_MIN_TOL = 1e-5
 
 
 def missing_text(results, producer: str, **params) -> str:
-    """Why a producer's result is not available (its code is missing, or it failed)."""
-    e = results.entry(producer, **params)
-    if e is None:
+    """Why a producer's result is not available (its code is missing, or it failed); of a
+    producer with several jobs, the first one without a result."""
+    matching = [e for e in results.entries if e.job.matches(producer, **params)]
+    if not matching:
         return f"no `{producer}` job in this profile"
+    e = next((e for e in matching if not e.ok), matching[0])
     if e.status == "missing":
         return f"Waiting on a producer: {e.message}."
     if e.status == "failed":

@@ -42,14 +42,41 @@ TARGETS = (1e-2, 3e-3, 1e-3, 3e-4, 1e-4)
 
 
 def jobs(profile: str) -> list[Job]:
-    """The trade study of the matching profile (its cases are reused on rerun)."""
-    return [
-        Job(
-            "trade",
-            {"profile": PROFILE_OF.get(profile, "quick")},
-            "speed against accuracy (trade study)",
-        )
-    ]
+    """Every case of the trade study of the matching profile, one job each (so the study
+    engine spreads them over its workers, largest first, and reuses each on rerun; the cases
+    are the ones ``isph-verify trade`` runs, with the same cache keys)."""
+    from ...studies.trade import plan_study
+
+    out = []
+    for p in plan_study(PROFILE_OF.get(profile, "quick")):
+        case = p["case"]
+        n = case.params["scene_keys"]["n"]
+        out.append(Job(case.producer, case.params, f"trade: {p['family']} N={n}"))
+    return out
+
+
+class _Finished:
+    """What ``studies.trade.assemble`` reads of a case: its record, or why it has none."""
+
+    def __init__(self, entry):
+        self.record = entry.record if entry is not None and entry.ok else None
+        self.message = "no result" if entry is None else (entry.message or entry.status)
+
+
+def trade_record(results) -> dict | None:
+    """The trade record (``studies.trade.assemble``) from the report's finished trade cases,
+    or None when none finished."""
+    from ...studies.trade import assemble, nan_to_null, plan_study
+
+    profile = PROFILE_OF.get(getattr(results, "profile", "quick"), "quick")
+    plan = plan_study(profile)
+    by_key = {
+        p["case"].key: _Finished(results.entry(p["case"].producer, **p["case"].params))
+        for p in plan
+    }
+    if not any(f.record is not None for f in by_key.values()):
+        return None
+    return nan_to_null(assemble(plan, by_key, profile))
 
 
 def pareto_front(xs, ys) -> list[int]:
@@ -71,11 +98,10 @@ def _label(row) -> str:
 
 def build(results, checks) -> Section:
     sec = Section("speed", 5, "Speed against accuracy")
-    entries = results.all("trade")
-    if not entries:
-        sec.wait("The trade study: " + missing_text(results, "trade"))
+    rec = trade_record(results)
+    if rec is None:
+        sec.wait("The trade study: " + missing_text(results, "trade_case"))
         return sec
-    rec = entries[0].record
     rows = rec["rows"]
     sec.add(
         b.text(

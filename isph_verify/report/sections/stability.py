@@ -20,16 +20,28 @@ PROFILE = {"test": "test", "quick": "quick", "full": "full"}
 
 
 def jobs(profile: str) -> list:
-    """The atlas of the profile (one study-engine producer, ``studies.atlas.atlas``)."""
+    """Every point of the atlas of the profile, one job each (``studies.atlas.atlas_point``,
+    the cases ``isph-verify atlas`` runs), so the engine spreads them over its workers."""
+    from ...studies.atlas import points
     from ..jobs import Job
 
-    return [
-        Job(
-            "atlas",
-            {"profile": PROFILE.get(profile, "quick")},
-            f"stability atlas ({PROFILE.get(profile, 'quick')})",
-        )
-    ]
+    name = PROFILE.get(profile, "quick")
+    return [Job("atlas_point", p, f"atlas ({name}): {p.get('group')}") for p in points(name)]
+
+
+def atlas_record(results) -> dict | None:
+    """The atlas record (``studies.atlas.assemble``) from the report's finished points, or
+    None when a point has no result (the section waits rather than judging part of it)."""
+    from ...studies.atlas import assemble, points
+
+    name = PROFILE.get(getattr(results, "profile", "quick"), "quick")
+    recs = []
+    for p in points(name):
+        e = results.entry("atlas_point", **p)
+        if e is None or not e.ok:
+            return None
+        recs.append({k: v for k, v in e.record.items() if k != "report_job"})
+    return assemble(recs, name)
 
 
 def build(results, checks) -> Section:
@@ -234,10 +246,12 @@ def _iterations_figure(rows: list) -> str | None:
 
 
 def _atlas(sec, results, checks):
-    rec = results.get("atlas")
+    rec = atlas_record(results)
     if rec is None:
-        sec.wait("Stability atlas: " + missing_text(results, "atlas"))
-        waiting_check(checks, "atlas: every point classified", "stability", "", results, "atlas")
+        sec.wait("Stability atlas: " + missing_text(results, "atlas_point"))
+        waiting_check(
+            checks, "atlas: every point classified", "stability", "", results, "atlas_point"
+        )
         return
     pts = rec["points"]
     c = rec["counts"]
