@@ -185,3 +185,44 @@ def test_trade_and_advise_cli(study, tmp_path, monkeypatch, capsys):
         out
     )
     assert set(out["expected"]) == {"error", "time_s", "peak_rss_gb"}
+
+
+def test_other_scenes_are_their_own_families(study):
+    """The channel rows are judged against the exact Poiseuille profile, form their own
+    family and front, and never answer a question about the cavity."""
+    _, rec, _, _ = study
+    chan = [r for r in rec["rows"] if r["config"]["scene"] == "channel"]
+    assert [r["config"]["n"] for r in chan] == list(trade.PROFILES["test"]["scene_sizes"])
+    assert all(r["reference"]["name"] == "exact" for r in chan)
+    assert set(rec["pareto_scenes"]) == {"channel"}
+    cavity_rows = set(rec["pareto"]["centreline_u"]["time"])
+    assert not cavity_rows & {rec["rows"].index(r) for r in chan}
+    a = adv.advise(rec, 0.03, "field_u", scene="channel")
+    assert a["config"]["scene"] == "channel" and "channel" in a["family"]
+    assert adv.advise(rec, 0.03, "field_u")["config"]["scene"] == "cavity"
+    with pytest.raises(InputError, match="--scene"):
+        adv.advise(rec, 0.03, "field_u", scene="hydrostatic")
+
+
+@pytest.mark.verification
+def test_channel_at_h_equal_dx_does_not_converge_to_the_exact_profile(study):
+    """At h = dx the SPH channel is 1 / lambda_V times Poiseuille at every particle (README),
+    so its error against the exact profile is the constant (1 - 1 / lambda_V) RMS(u_exact):
+    no order. lambda_V at eta = 0.1 h is the lattice sum of ``isph-verify taylor`` (1.00383;
+    the paper's 1.012227083 is its eta = 0 value), an independent computation."""
+    from isph_verify.isph.discretisation import build
+    from isph_verify.scene import make_scene
+    from isph_verify.scenes import SCENES
+    from isph_verify.verify.taylor import taylor_record
+
+    _, rec, _, _ = study
+    lam = taylor_record("cubic", 1.0, eta_over_h=0.1)["laplacian_factor"]
+    rows = [r for r in rec["rows"] if r["config"]["scene"] == "channel"]
+    assert rows
+    for r in rows:
+        scene = make_scene(**r["config"])
+        d = build(scene)
+        u = SCENES.get("channel").exact(scene).evaluate(d.ps.x[: d.nF])[0]
+        rms = float(np.sqrt(np.mean(np.asarray(u) ** 2)))
+        # 1e-6: the steady solve's Krylov tolerance, far below the 0.4 % being checked
+        assert r["errors"]["field_u"] / rms == pytest.approx(1.0 - 1.0 / lam, rel=1e-6)

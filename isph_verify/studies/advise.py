@@ -140,6 +140,8 @@ def advise(
     mask: float = 0.0,
     budget_s: float | None = None,
     max_memory_gb: float | None = None,
+    scene: str = "cavity",
+    lid_profile: str = "uniform",
 ) -> dict:
     """The advice for ``target`` (module docstring).
 
@@ -150,6 +152,8 @@ def advise(
     metric : a metric base or full name (``verify.metrics``); ``mask`` adds ``@R``.
     budget_s : wall-time budget of the solve, s (None: none).
     max_memory_gb : memory limit, GB (None: this machine's available memory).
+    scene : the scene the advice is for (its families only: "cavity", "channel", ...).
+    lid_profile : the cavity's lid ("uniform" or "regularised"; ignored by other scenes).
 
     Returns
     -------
@@ -168,10 +172,18 @@ def advise(
         r = float(mask)
     base, r, region = parse_metric(canonical_name(base, r, region))
     name = canonical_name(base, r, region)
+    scenes = sorted({law["keys"].get("scene", "cavity") for law in record.get("laws", [])})
+    if scene not in scenes:
+        raise InputError(
+            f"--scene: no family of {str(scene)[:80]!r} in the trade record; valid: "
+            + ", ".join(scenes)
+        )
     laws = [
         law
         for law in record.get("laws", [])
-        if law["metric"] == name and law["keys"].get("lid_profile", "uniform") == "uniform"
+        if law["metric"] == name
+        and law["keys"].get("scene", "cavity") == scene
+        and (scene != "cavity" or law["keys"].get("lid_profile", "uniform") == lid_profile)
     ]
     if not laws:
         have = sorted({law["metric"] for law in record.get("laws", [])})

@@ -81,11 +81,14 @@ FAMILIES: tuple[dict, ...] = (
     _family("quintic", 1.5, 1, "copy"),
     _family("quintic", 1.5, 1, "mirror"),
 )
-# scene variants a family is run in: (scene keys, label). Other scenes (channel, ...) are one
-# line each here once they exist (their reference: "exact").
+# scene variants a family is run in (scene keys). The channel (Poiseuille) and the
+# hydrostatic tank are judged against their exact solutions (reference "exact"); which
+# families run in them is each profile's "scenes".
 VARIANTS: dict[str, dict] = {
     "uniform": {"scene": "cavity", "lid_profile": "uniform"},
     "regularised": {"scene": "cavity", "lid_profile": "regularised"},
+    "channel": {"scene": "channel"},
+    "hydrostatic": {"scene": "hydrostatic"},
 }
 BASE = FAMILIES[0]
 # one-factor scans: key -> values (the base value is in the family scan already)
@@ -113,6 +116,8 @@ PROFILES: dict[str, dict] = {
         "reg_fem_n": 32,
         "wide_max": 400,
         "fit_n_min": 10,
+        "scenes": {"channel": (0,)},
+        "scene_sizes": (10, 20),
     },
     "quick": {
         "families": (0, 1, 2, 7),
@@ -127,6 +132,10 @@ PROFILES: dict[str, dict] = {
         "reg_fem_n": 64,
         "wide_max": 100,
         "fit_n_min": FIT_N_MIN,
+        # copy against mirror dummies off h = dx (order 1 against 2, README), and h = dx,
+        # where the lattice Laplacian is lambda_V times the exact one: a constant error
+        "scenes": {"channel": (0, 3, 5), "hydrostatic": (0, 2)},
+        "scene_sizes": (25, 50, 100),
     },
     "full": {
         "families": tuple(range(len(FAMILIES))),
@@ -141,6 +150,8 @@ PROFILES: dict[str, dict] = {
         "reg_fem_n": REG_FEM_N,
         "wide_max": 400,
         "fit_n_min": FIT_N_MIN,
+        "scenes": {"channel": (0, 1, 2, 3, 5, 6, 7, 11), "hydrostatic": (0, 2, 4, 5)},
+        "scene_sizes": (25, 50, 100, 200, 400),
     },
 }
 
@@ -418,6 +429,10 @@ def plan_study(profile: str = "quick") -> list[dict]:
     for i in s["regularised"]:
         for n in _sizes(FAMILIES[i], s["reg_sizes"], s["wide_max"]):
             add("family", {**FAMILIES[i], **VARIANTS["regularised"]}, n)
+    for variant, fams in s.get("scenes", {}).items():
+        for i in fams:
+            for n in _sizes(FAMILIES[i], s["scene_sizes"], s["wide_max"]):
+                add("family", {**FAMILIES[i], **VARIANTS[variant]}, n)
     for key in s["scans"]:
         base, values = SCANS[key]
         for v in values:
@@ -492,12 +507,15 @@ def assemble(plan, by_key, profile: str) -> dict:
                 "reference": rec["reference"],
             }
         )
+    cavity = [i for i, r in enumerate(rows) if r["config"].get("scene", "cavity") == "cavity"]
     uniform = [
         i
-        for i, r in enumerate(rows)
-        if r["config"].get("lid_profile") == "uniform" and r["config"].get("corner") == "static"
+        for i in cavity
+        if rows[i]["config"].get("lid_profile") == "uniform"
+        and rows[i]["config"].get("corner") == "static"
     ]
-    regular = [i for i, r in enumerate(rows) if r["config"].get("lid_profile") == "regularised"]
+    regular = [i for i in cavity if rows[i]["config"].get("lid_profile") == "regularised"]
+    scenes = sorted({r["config"].get("scene", "cavity") for r in rows} - {"cavity"})
     return {
         "profile": profile,
         "metrics": metric_names(),
@@ -506,10 +524,17 @@ def assemble(plan, by_key, profile: str) -> dict:
             "uniform": "fem-cached (shipped 256 x 256 Taylor-Hood FEM)",
             "regularised": f"fem (Taylor-Hood, n = {PROFILES[profile]['reg_fem_n']}"
             ", regularised lid)",
+            **dict.fromkeys(scenes, "exact (the scene's own solution)"),
         },
         "rows": rows,
         "pareto": pareto_fronts(rows, uniform),
         "pareto_regularised": pareto_fronts(rows, regular),
+        "pareto_scenes": {
+            sc: pareto_fronts(
+                rows, [i for i, r in enumerate(rows) if r["config"].get("scene") == sc]
+            )
+            for sc in scenes
+        },
         "laws": fit_laws(rows, PROFILES[profile]["fit_n_min"]),
         "march": march,
         "failed": failed,

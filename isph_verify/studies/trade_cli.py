@@ -68,6 +68,12 @@ def add_parser(sub) -> None:
         metavar="FILE",
         help="also write the advised scene as TOML (for `isph-verify run FILE`)",
     )
+    a.add_argument(
+        "--scene", default="cavity", help="the scene the advice is for (cavity, channel, ...)"
+    )
+    a.add_argument(
+        "--lid-profile", default="uniform", help="the cavity's lid: uniform or regularised"
+    )
     a.add_argument("--json", action="store_true", help="print the advice as JSON")
     a.set_defaults(func=_advise)
 
@@ -147,8 +153,9 @@ def _advise(args) -> int:
     scene_out = (
         None if args.scene_out is None else validate_output(args.scene_out, ".toml", "--scene-out")
     )
+    lid = check_choice("--lid-profile", args.lid_profile, ("uniform", "regularised"))
     rec = load_trade(args.trade)
-    adv = advise(rec, target, args.metric, mask, budget, mem)
+    adv = advise(rec, target, args.metric, mask, budget, mem, args.scene, lid)
     if scene_out is not None:
         write_text(scene_out, to_toml(adv["config"]))
     if args.json:
