@@ -192,7 +192,7 @@ def test_other_scenes_are_their_own_families(study):
     family and front, and never answer a question about the cavity."""
     _, rec, _, _ = study
     chan = [r for r in rec["rows"] if r["config"]["scene"] == "channel"]
-    assert [r["config"]["n"] for r in chan] == list(trade.PROFILES["test"]["scene_sizes"])
+    assert [r["config"]["n"] for r in chan] == list(trade.PROFILES["test"]["scenes"]["channel"][1])
     assert all(r["reference"]["name"] == "exact" for r in chan)
     assert set(rec["pareto_scenes"]) == {"channel"}
     cavity_rows = set(rec["pareto"]["centreline_u"]["time"])
@@ -226,3 +226,28 @@ def test_channel_at_h_equal_dx_does_not_converge_to_the_exact_profile(study):
         rms = float(np.sqrt(np.mean(np.asarray(u) ** 2)))
         # 1e-6: the steady solve's Krylov tolerance, far below the 0.4 % being checked
         assert r["errors"]["field_u"] / rms == pytest.approx(1.0 - 1.0 / lam, rel=1e-6)
+
+
+def test_a_case_after_a_larger_one_measures_its_own_memory():
+    """In one process (the serial executor) a small case run after a large one must not read
+    the large one's freed heap as its own peak. Measured (cavity, h = dx): N = 300 peaks at
+    0.30 GB from a 0.09 GB baseline; the N = 10 case after it starts at 0.097 GB when the freed
+    heap is returned first and at 0.229 GB when it is not (0.63 of the large case's growth)."""
+
+    def cost(n):
+        keys = {**trade.FAMILIES[0], **trade.VARIANTS["uniform"], "n": n, "mode": "steady"}
+        return trade.trade_case({"scene_keys": keys, "reference": trade.reference_for(keys)})
+
+    big = cost(300).record["timings"]
+    small = cost(10).record["timings"]
+    if (
+        "clear_refs" not in small["peak_rss_method"]
+        or "malloc_trim" not in small["peak_rss_method"]
+    ):
+        pytest.skip("no per-case peak reset or malloc_trim on this platform")
+    grown = big["peak_rss_gb"] - big["rss_baseline_gb"]
+    assert grown > 0.1  # the large case did allocate
+    # back near the interpreter: within a quarter of the large case's growth (0.06 measured,
+    # 0.63 without the release)
+    assert small["rss_baseline_gb"] < big["rss_baseline_gb"] + 0.25 * grown
+    assert small["peak_rss_gb"] < big["rss_baseline_gb"] + 0.25 * grown

@@ -22,7 +22,9 @@ Peak memory per case: the worker's resident-set high-water mark is reset before 
 (Linux ``/proc/self/clear_refs``, value 5, "reset the peak RSS to the current RSS") and read
 from ``/proc/self/status`` ``VmHWM`` after it, so each case measures its own peak in any
 executor (serial, worker processes, Dask). It includes the interpreter and the libraries
-already loaded (about 0.1-0.2 GB: ``rss_baseline_gb`` is the resident set at the start).
+already loaded (about 0.1-0.2 GB: ``rss_baseline_gb`` is the resident set at the start), after
+the heap freed by earlier cases is returned to the OS (``malloc_trim``), so a case run after a
+larger one still measures its own memory.
 Where the reset is not available, ``ru_maxrss`` of the process is used and the row says so
 (``peak_rss_method``).
 
@@ -116,8 +118,7 @@ PROFILES: dict[str, dict] = {
         "reg_fem_n": 32,
         "wide_max": 400,
         "fit_n_min": 10,
-        "scenes": {"channel": (0,)},
-        "scene_sizes": (10, 20),
+        "scenes": {"channel": ((0,), (10, 20))},
     },
     "quick": {
         "families": (0, 1, 2, 7),
@@ -134,8 +135,9 @@ PROFILES: dict[str, dict] = {
         "fit_n_min": FIT_N_MIN,
         # copy against mirror dummies off h = dx (order 1 against 2, README), and h = dx,
         # where the lattice Laplacian is lambda_V times the exact one: a constant error
-        "scenes": {"channel": (0, 3, 5), "hydrostatic": (0, 2)},
-        "scene_sizes": (25, 50, 100),
+        # (families, sizes); the periodic channel is solved by sparse LU (no transform
+        # preconditioner for it yet: 48 s and 1.5 GB at N = 200), so it stops at N = 70 here
+        "scenes": {"channel": ((0, 5), (25, 50, 70)), "hydrostatic": ((0, 2), (25, 50, 100))},
     },
     "full": {
         "families": tuple(range(len(FAMILIES))),
@@ -150,8 +152,10 @@ PROFILES: dict[str, dict] = {
         "reg_fem_n": REG_FEM_N,
         "wide_max": 400,
         "fit_n_min": FIT_N_MIN,
-        "scenes": {"channel": (0, 1, 2, 3, 5, 6, 7, 11), "hydrostatic": (0, 2, 4, 5)},
-        "scene_sizes": (25, 50, 100, 200, 400),
+        "scenes": {
+            "channel": ((0, 1, 3, 5, 7), (25, 50, 70, 100, 140)),
+            "hydrostatic": ((0, 2, 4, 5), (25, 50, 100, 200, 400)),
+        },
     },
 }
 
@@ -188,11 +192,30 @@ def metric_names() -> list[str]:
 # producers
 
 
+def _release_free_heap() -> bool:
+    """Return the heap that earlier cases freed to the OS (glibc ``malloc_trim(0)``).
+
+    Without it a worker that ran a large case first keeps that case's freed heap resident
+    (measured: 0.43 GB after an N = 600 solve), and every later case's peak reads that
+    baseline instead of its own memory (the full study's memory law then fitted the baseline,
+    exponent at its bound). False where glibc is not there."""
+    import ctypes
+    import gc
+
+    gc.collect()
+    try:
+        return bool(ctypes.CDLL("libc.so.6").malloc_trim(0) >= 0)
+    except (OSError, AttributeError):
+        return False
+
+
 def _hwm_reset() -> str:
+    trimmed = _release_free_heap()
+    how = " (freed heap returned first: malloc_trim)" if trimmed else ""
     try:
         with open("/proc/self/clear_refs", "w") as f:
             f.write("5")
-        return "VmHWM after clear_refs reset"
+        return "VmHWM after clear_refs reset" + how
     except OSError:
         return "ru_maxrss of the process (no reset available)"
 
@@ -429,9 +452,9 @@ def plan_study(profile: str = "quick") -> list[dict]:
     for i in s["regularised"]:
         for n in _sizes(FAMILIES[i], s["reg_sizes"], s["wide_max"]):
             add("family", {**FAMILIES[i], **VARIANTS["regularised"]}, n)
-    for variant, fams in s.get("scenes", {}).items():
+    for variant, (fams, sizes) in s.get("scenes", {}).items():
         for i in fams:
-            for n in _sizes(FAMILIES[i], s["scene_sizes"], s["wide_max"]):
+            for n in _sizes(FAMILIES[i], sizes, s["wide_max"]):
                 add("family", {**FAMILIES[i], **VARIANTS[variant]}, n)
     for key in s["scans"]:
         base, values = SCANS[key]
