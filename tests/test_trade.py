@@ -251,3 +251,33 @@ def test_a_case_after_a_larger_one_measures_its_own_memory():
     # 0.63 without the release)
     assert small["rss_baseline_gb"] < big["rss_baseline_gb"] + 0.25 * grown
     assert small["peak_rss_gb"] < big["rss_baseline_gb"] + 0.25 * grown
+
+
+def test_advice_never_offers_a_measured_miss():
+    """A law fitted to a curve whose largest N lies above it (e.g. flattening) may predict a
+    measured N meets the target when that run missed: the advice must move to a larger N
+    (the law's order from the missed run), never return the miss as "measured" (seen on the
+    full study: quintic h = 1.5 dx mirror, N = 70 advised for 1e-3 with its measured 1.12e-3)."""
+    law = {
+        "family": "cubic h=1dx M1 copy",
+        "keys": {**trade.FAMILIES[0], **trade.VARIANTS["uniform"]},
+        "error_order": 1.0,
+        "error_order_stderr": 0.05,
+        "error_constant": 0.1,
+        "time_offset": 0.0,
+        "time_constant": 1e-5,
+        "time_exponent": 2.0,
+        "memory_offset": 0.1,
+        "memory_constant": 1e-8,
+        "memory_exponent": 2.0,
+        # the law says e(99) = 1e-3 exactly; the run at N = 99 measured 1.5e-3
+        "measured": [
+            {"n": 49, "error": 2e-3, "time_s": 0.03, "peak_rss_gb": 0.1},
+            {"n": 99, "error": 1.5e-3, "time_s": 0.1, "peak_rss_gb": 0.1},
+        ],
+    }
+    o = adv._option(law, 1.1e-3)
+    assert o["basis"] == "predicted" and o["expected"]["error"] <= 1.1e-3
+    # first order from (99, 1.5e-3): (100) (1.5 / 1.1) - 1 = 135.4 -> 136
+    assert o["n"] == 136
+    assert o["expected"]["error"] == pytest.approx(1.5e-3 * 100 / 137, rel=1e-12)

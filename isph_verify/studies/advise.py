@@ -2,9 +2,11 @@
 
 For every family with a law for the metric (``trade.fit_laws``: e = C dx^p, t = t0 + a N^b,
 m = m0 + c N^b), the smallest N whose law error meets the target is
-N = ceil((C / E)^(1 / p) - 1). If a measured run of that family at N' <= N already met the
-target, the advice is that run (``basis`` = "measured": its own error, time and memory);
-otherwise the law's prediction at N (``basis`` = "predicted", with the N range and the error
+N = ceil((C / E)^(1 / p) - 1), or more when the largest measured run that missed the target
+says so (the law's order from that run: ``_anchored_n``). If a measured run of that family
+at N' <= N already met the target, the advice is that run (``basis`` = "measured": its own
+error, time and memory); otherwise the law's prediction at N (``basis`` = "predicted", with
+the N range and the error
 band from the order's standard error, one sigma). A family is feasible when N <= ``N_MAX`` =
 4000, its predicted peak memory (the memory law, and never less than the plan's operator
 estimate on top of the fitted baseline, since the law is fitted where the interpreter
@@ -37,6 +39,7 @@ def _option(law: dict, target: float | None, n_fixed: int | None = None) -> dict
     if n_fixed is None:
         n_real = trade.n_for_error(law, target)
         n = math.inf if not math.isfinite(n_real) else max(3, math.ceil(n_real))
+        n = max(n, _anchored_n(law, target))
     else:
         n = n_fixed
     meas = [
@@ -70,6 +73,9 @@ def _option(law: dict, target: float | None, n_fixed: int | None = None) -> dict
         }
     at = {m["n"]: m for m in law["measured"]}
     pred = trade.predict(law, n)
+    anchored = _anchored_error(law, n)
+    if math.isfinite(anchored) and anchored > pred["error"]:  # the measurement is worse
+        pred["error"] = anchored
     # the memory law is fitted where the interpreter dominates (flat); beyond the measured
     # range never predict less than the plan's operator memory on top of that baseline
     pred["peak_rss_gb"] = max(pred["peak_rss_gb"], _plan_memory(law, n))
@@ -103,6 +109,45 @@ def _option(law: dict, target: float | None, n_fixed: int | None = None) -> dict
         "expected": pred,
         "uncertainty": unc,
     }
+
+
+def _largest_missed(law: dict, target: float | None):
+    """The measured point of largest N whose error missed ``target`` (None if none)."""
+    missed = [
+        m
+        for m in law["measured"]
+        if target is not None
+        and m["error"] is not None
+        and math.isfinite(m["error"])
+        and m["error"] > target
+    ]
+    return max(missed, key=lambda m: m["n"]) if missed else None
+
+
+def _anchored_n(law: dict, target: float | None) -> float:
+    """The N at which the law's order, started from the largest measured run that missed the
+    target, meets it: N = (N_m + 1) (e_m / E)^(1/p) - 1. Where the fitted constant puts the
+    law below a measurement (the largest N are usually the law's worst fit), this is the
+    larger, honest N; 0 without such a run."""
+    m = _largest_missed(law, target)
+    p = law.get("error_order")
+    if m is None or p is None or not math.isfinite(p) or p <= 0:
+        return 0
+    return math.ceil((m["n"] + 1.0) * (m["error"] / target) ** (1.0 / p) - 1.0)
+
+
+def _anchored_error(law: dict, n: int) -> float:
+    """The error at ``n`` by the law's order from the largest measured run below ``n``."""
+    p = law.get("error_order")
+    below = [
+        m
+        for m in law["measured"]
+        if m["n"] < n and m["error"] is not None and math.isfinite(m["error"])
+    ]
+    if not below or p is None or not math.isfinite(p):
+        return math.nan
+    m = max(below, key=lambda m: m["n"])
+    return m["error"] * ((m["n"] + 1.0) / (n + 1.0)) ** p
 
 
 def _plan_memory(law: dict, n: int) -> float:
