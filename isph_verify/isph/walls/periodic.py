@@ -12,6 +12,12 @@ loses nothing), sparse LU, then shift to zero mean over the particles (the zero-
 The transforms do not apply: a periodic stencil is diagonalised by the DFT, not by the
 DCT/DST the lattice solvers use, so their self-check declines and LU is used.
 
+Off the lattice the corrected operators (``operators = "corrected"``) give a matrix that still
+annihilates the constants but is not symmetric: its left null vector y is then computed
+(``incompatibility.left_null_vector``) and the source projected along it,
+b - y (y^T b) / (y^T y), instead of removing its mean (the march has already projected along
+the same y, so this is a no-op to rounding there). The symmetric path is unchanged.
+
 Not registered as a ``wall_method``: ``walls.system_for`` takes it when a set has no walls.
 """
 
@@ -28,26 +34,34 @@ SYMMETRY_TOL = 1e-12
 
 
 def compatible_solver(A: sp.csr_matrix, gauge: int):
-    """Solver of the singular, symmetric PPE with constant null space: zero-mean solution of
-    the projected (compatible) system. Returns (solve, name)."""
-    asym = abs(A - A.T).max()
-    if not asym <= SYMMETRY_TOL * abs(A).max():
-        raise NumericalError(
-            f"periodic PPE: matrix not symmetric (|A - A^T| = {asym:.3g}); "
-            "the zero-mean projection needs constant left null vectors"
-        )
+    """Solver of the singular PPE with constant (right) null space: zero-mean solution of the
+    projected (compatible) system; the projection removes the mean when A is symmetric, the
+    component along the computed left null vector otherwise. Returns (solve, name)."""
+    scale = abs(A).max()
+    null = None
+    if not abs(A - A.T).max() <= SYMMETRY_TOL * scale:
+        from ..incompatibility import annihilates_constants, left_null_vector
+
+        if not annihilates_constants(A):
+            raise NumericalError(
+                "periodic PPE: the matrix does not annihilate the constants "
+                f"(|A 1| = {np.abs(A @ np.ones(A.shape[1])).max():.3g}); the zero-mean gauge "
+                "needs them as its null space"
+            )
+        null = left_null_vector(A, gauge)
     keep = np.ones(A.shape[0])
     keep[gauge] = 0.0
     Ag = sp.diags(keep) @ A + sp.csr_matrix(([1.0], ([gauge], [gauge])), shape=A.shape)
     lu = spla.splu(Ag.tocsc(), permc_spec="MMD_AT_PLUS_A")
 
     def solve(b):
-        bc = b - b.mean()  # the projection onto the range of A (constants removed)
+        # the projection onto the range of A (constants, or y, removed)
+        bc = b - b.mean() if null is None else b - null * (float(null @ b) / float(null @ null))
         bc[gauge] = 0.0
         y = lu.solve(bc)
         return y - y.mean()
 
-    return solve, "sparse-lu (zero mean)"
+    return solve, "sparse-lu (zero mean)" if null is None else "sparse-lu (zero mean, projected)"
 
 
 def implicit_map(d):
