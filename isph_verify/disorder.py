@@ -86,15 +86,17 @@ def jitter(x, movable, dx: float, amplitude: float, seed: int) -> np.ndarray:
     return out
 
 
-def shifting_gradient(x, kernel: Kernel, h: float, dx: float, tensile: bool = True):
+def shifting_gradient(x, kernel: Kernel, h: float, dx: float, tensile: bool = True, period=None):
     """The concentration gradient of Lind et al. (2012) at every particle,
 
         grad C_a = sum_b V_b (1 + R (W_ab / W(dx))^n) grad_a W_ab,   V_b = dx^2,
 
     with the tensile-instability term R = 0.2, n = 4 of the same paper (``tensile``). The
-    nominal volume dx^2 is used: relaxing a set is a geometric operation. Returns (n, 2).
+    nominal volume dx^2 is used: relaxing a set is a geometric operation. ``period``
+    ((Lx, Ly), 0 where not periodic): minimum-image pairs (``operators.neighbour_list``).
+    Returns (n, 2).
     """
-    nl = neighbour_list(x, kernel, h)
+    nl = neighbour_list(x, kernel, h, period=period)
     fac = dx * dx * nl.F
     if tensile:
         w_dx = float(kernel.W(dx, h))
@@ -118,6 +120,7 @@ def relax(
     margin: float = 0.5,
     tensile: bool = True,
     max_step: float = MAX_STEP,
+    period=None,
 ) -> np.ndarray:
     """Relax a (jittered) set by the Fickian particle shifting of Lind, Xu, Stansby & Rogers
     (J. Comput. Phys. 231, 2012), ``iterations`` times, and return it frozen.
@@ -148,6 +151,10 @@ def relax(
     particle crosses or touches a wall; clipping rather than reflecting keeps the update a
     projection (no particle is thrown further than the shift that the gradient asked for).
 
+    Periodic sets (``period``): the pairs are minimum images and after each step the periodic
+    coordinates are wrapped back into [0, L); ``bounds`` then clips the other coordinates only
+    (the channel: y between its walls).
+
     Parameters
     ----------
     x : (n, 2) array
@@ -173,6 +180,8 @@ def relax(
         Include Lind et al.'s tensile-instability term.
     max_step : float
         Largest shift of one particle per iteration, in units of dx, in (0, 1].
+    period : (Lx, Ly), optional
+        Periods (0 where not periodic); None: not periodic (the non-periodic path bit for bit).
 
     Returns
     -------
@@ -201,11 +210,15 @@ def relax(
     extra = np.empty((0, 2)) if fixed_points is None else _points(fixed_points, "fixed_points")
     pos = np.concatenate([x, extra])
     idx = np.flatnonzero(mov)
+    per = None if period is None else np.asarray(period, dtype=float)
+    wrap = None if per is None else per > 0
     if bounds is not None:
         lo = np.array([bounds[0][0], bounds[1][0]], dtype=float) + margin * dx
         hi = np.array([bounds[0][1], bounds[1][1]], dtype=float) - margin * dx
+        if wrap is not None:  # a periodic coordinate is wrapped, not clipped
+            lo[wrap], hi[wrap] = -np.inf, np.inf
     for _ in range(iterations):
-        g = shifting_gradient(pos, k, h, dx, tensile)
+        g = shifting_gradient(pos, k, h, dx, tensile, period)
         step = -D * g[idx]
         norm = np.hypot(step[:, 0], step[:, 1])
         big = norm > cap
@@ -213,6 +226,10 @@ def relax(
         new = pos[idx] + step
         if bounds is not None:
             new = np.clip(new, lo, hi)
+        if wrap is not None:
+            w = np.mod(new[:, wrap], per[wrap])
+            # mod of a tiny negative number rounds to L itself: outside the tree's [0, L)
+            new[:, wrap] = np.where(w >= per[wrap], 0.0, w)
         pos[idx] = new
     return pos[: len(x)]
 

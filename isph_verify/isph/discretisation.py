@@ -32,7 +32,6 @@ import numpy as np
 import scipy.sparse as sp
 
 from .. import operators as op
-from ..errors import InputError
 from ..kernels import Kernel, get_kernel
 from ..lattice import ParticleSet
 from ..operator_sets import OPERATOR_SETS
@@ -226,12 +225,8 @@ def disordered(ps: ParticleSet, scene, kernel: Kernel, h: float) -> ParticleSet:
     fluid = ps.kind == FLUID
     x = disorder.jitter(ps.x, fluid, ps.dx, scene.jitter, scene.seed)
     period = np.asarray(ps.period or (0.0, 0.0), dtype=float)
-    if np.any(period > 0):
-        if scene.arrangement == "relaxed":
-            raise InputError(
-                "arrangement: 'relaxed' sets are not built on periodic scenes "
-                "(the shifting pass is not periodic); valid there: jittered"
-            )
+    periodic = bool(np.any(period > 0))
+    if periodic:
         wrap = period > 0  # periodic coordinates back into [0, L) (the tree's box)
         x[:, wrap] = np.mod(x[:, wrap], period[wrap])
     if scene.arrangement == "relaxed":
@@ -247,6 +242,7 @@ def disordered(ps: ParticleSet, scene, kernel: Kernel, h: float) -> ParticleSet:
             iterations=RELAX_ITERATIONS,
             bounds=((lo[0], hi[0]), (lo[1], hi[1])),
             margin=0.5,
+            period=tuple(period) if periodic else None,  # minimum images, wrapped
         )
     return replace(ps, x=x)
 
