@@ -210,8 +210,8 @@ def relax(
     extra = np.empty((0, 2)) if fixed_points is None else _points(fixed_points, "fixed_points")
     pos = np.concatenate([x, extra])
     idx = np.flatnonzero(mov)
-    per = None if period is None else np.asarray(period, dtype=float)
-    wrap = None if per is None else per > 0
+    per = np.zeros(2) if period is None else np.asarray(period, dtype=float)
+    wrap = None if period is None else per > 0
     if bounds is not None:
         lo = np.array([bounds[0][0], bounds[1][0]], dtype=float) + margin * dx
         hi = np.array([bounds[0][1], bounds[1][1]], dtype=float) - margin * dx

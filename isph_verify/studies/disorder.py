@@ -10,11 +10,22 @@ discretisation part O((dx/h)^k) that does not shrink at fixed h/dx on a disorder
   c chosen so that h/dx = ``h_over_dx`` at the coarsest size (alpha = 0.5 by default: both
   error parts then shrink, h ~ dx^0.5 -> 0 and dx/h ~ dx^0.5 -> 0).
 
-Every case is the steady cavity (``make_scene``, any wall method), its velocity compared with
-the shipped 256 x 256 FEM solution (``references.solve_reference("fem-cached")``) by the
-metrics of ``verify.metrics`` (``field_u@R``, ``field_v@R``: RMS over the fluid particles with
-discs of radius R about the singular lid corners removed). Orders are least-squares slopes of
-log error against log dx.
+Scenes (``scene``, default the cavity):
+
+* ``"cavity"``: the steady cavity (any wall method), its velocity compared with the shipped
+  256 x 256 FEM solution (``references.solve_reference("fem-cached")``) by the metrics of
+  ``verify.metrics`` (``field_u@R``, ``field_v@R``: RMS over the fluid particles with discs of
+  radius R about the singular lid corners removed); dx = 1/(N + 1);
+* ``"taylor-green"``: the periodic vortex marched to ``t_end`` (default 0.01), against its exact
+  field at the time reached (``field_u``, ``field_v``: RMS over the particles) and its exact
+  decay rate 8 pi^2 (``decay_rate``: |measured / exact - 1|, ``isph.scene_errors``); dx = 1/N;
+* ``"channel"``: steady Poiseuille flow against the exact **physical** profile 6 y (1 - y)
+  (``field_u``, ``field_v``), not the lambda_V-scaled profile that the lattice tests compare
+  with: under disorder there is no lattice factor to scale by, and the user wants the physical
+  flow (``field_u_scaled``, the error against 6 y (1 - y) / lambda_V, is kept alongside);
+  dx = 1/(N + 1).
+
+Orders are least-squares slopes of log error against log dx.
 """
 
 from __future__ import annotations
@@ -29,11 +40,24 @@ from .cases import register_producer
 H_MODES = ("fixed", "growing")
 ARRANGEMENT_KEYS = ("lattice", "jittered", "relaxed")
 H_OVER_DX_MAX = 2.5  # the scene's range
+SCENES = ("cavity", "taylor-green", "channel")
+METRICS = {
+    "cavity": ("field_u", "field_v"),
+    "taylor-green": ("field_u", "field_v", "decay_rate"),
+    "channel": ("field_u", "field_v"),
+}
 
 
-def h_over_dx_schedule(sizes, h_over_dx: float, h_mode: str, alpha: float) -> list[float]:
+def spacing(scene: str, n: int) -> float:
+    """The lattice spacing of ``scene`` at N (the periodic box: 1/N; walls: 1/(N + 1))."""
+    return 1.0 / n if scene == "taylor-green" else 1.0 / (n + 1)
+
+
+def h_over_dx_schedule(
+    sizes, h_over_dx: float, h_mode: str, alpha: float, scene: str = "cavity"
+) -> list[float]:
     """h/dx for each N: constant (``fixed``), or c dx^(-alpha) with h/dx = ``h_over_dx`` at
-    the smallest N (``growing``, h proportional to dx^(1 - alpha)).
+    the smallest N (``growing``, h proportional to dx^(1 - alpha); dx = ``spacing(scene, N)``).
 
     Parameters
     ----------
@@ -43,6 +67,8 @@ def h_over_dx_schedule(sizes, h_over_dx: float, h_mode: str, alpha: float) -> li
         ``"fixed"`` or ``"growing"``.
     alpha : float
         In [0, 0.95].
+    scene : str
+        Whose spacing (``spacing``).
 
     Returns
     -------
@@ -52,8 +78,8 @@ def h_over_dx_schedule(sizes, h_over_dx: float, h_mode: str, alpha: float) -> li
     alpha = check_finite_number("alpha", alpha, 0.0, 0.95)
     if h_mode == "fixed":
         return [float(h_over_dx)] * len(sizes)
-    dx0 = 1.0 / (min(sizes) + 1)
-    out = [float(h_over_dx * ((1.0 / (n + 1)) / dx0) ** (-alpha)) for n in sizes]
+    dx0 = spacing(scene, min(sizes))
+    out = [float(h_over_dx * (spacing(scene, n) / dx0) ** (-alpha)) for n in sizes]
     if max(out) > H_OVER_DX_MAX:
         raise InputError(
             f"sizes: h/dx reaches {max(out):.3g} > {H_OVER_DX_MAX} with alpha = "
@@ -78,81 +104,122 @@ def _arrangement(label: str) -> tuple[str, float]:
     return name, jit
 
 
+def _case_scene(name: str, params: dict, n: int, hdx: float, arrangement, jitter, seed):
+    from ..scene import make_scene
+
+    keys = {
+        "n": n,
+        "h_over_dx": hdx,
+        "arrangement": arrangement,
+        "jitter": jitter,
+        "seed": seed,
+        "operators": params.get("operators", "sph"),
+    }
+    if name == "cavity":  # the keys (and their order) of the original cavity producer
+        return make_scene(**keys, wall_method=int(params.get("wall_method", 1)), mode="steady")
+    if name == "taylor-green":
+        return make_scene(scene=name, **keys, mode="march", t_end=float(params.get("t_end", 0.01)))
+    return make_scene(
+        scene=name, **keys, wall_method=int(params.get("wall_method", 1)), mode="steady"
+    )
+
+
+def _exact_values(sol) -> dict:
+    """The error metrics of a scene with an exact solution (``isph.scene_errors``)."""
+    from ..isph.scene_errors import exact_errors
+
+    e = exact_errors(sol)
+    out = {"field_u": e["errors"]["u"]["rms"], "field_v": e["errors"]["v"]["rms"]}
+    if "decay_rate" in e:
+        rate = e["decay_rate"]
+        out["decay_rate_signed"] = rate["measured"] / rate["exact"] - 1.0
+        out["decay_rate"] = abs(out["decay_rate_signed"])
+    if "errors_scaled" in e:
+        out["field_u_scaled"] = e["errors_scaled"]["u"]["rms"]
+        out["laplacian_factor"] = e["laplacian_factor"]
+    return out
+
+
 def convergence(params: dict) -> dict:
-    """Error against N for one arrangement and operator set (a study-engine producer).
+    """Error against N for one scene, arrangement and operator set (a study-engine producer).
 
     Parameters
     ----------
     params : dict
         ``arrangement`` ("lattice" | "jittered:J" | "relaxed:J"), ``operators``, ``sizes``,
         ``h_mode``, ``h_over_dx``, ``alpha``, ``seeds`` (list; errors averaged over them),
-        ``wall_method`` (default 1), ``radius`` (corner discs, default 0.1).
+        ``scene`` (``SCENES``, default "cavity"), ``wall_method`` (default 1; not used by
+        Taylor-Green), ``radius`` (cavity corner discs, default 0.1), ``t_end``
+        (Taylor-Green, default 0.01).
 
     Returns
     -------
     dict
-        ``rows`` (one per N: ``n``, ``dx``, ``h_over_dx``, ``field_u``, ``field_v`` (seed
-        means), per-seed values, ``disorder`` (kernel-sum RMS), ``ppe_incompatibility``,
-        ``solve_s``), and ``orders`` {metric: fitted order}.
+        ``rows`` (one per N: ``n``, ``dx``, ``h_over_dx``, the scene's ``METRICS`` (seed
+        means) and their per-seed values, ``disorder`` (kernel-sum RMS),
+        ``ppe_incompatibility``, ``solve_s``), and ``orders`` {metric: fitted order}.
     """
     from ..isph.solve import solve
     from ..references import solve_reference
-    from ..scene import make_scene
     from ..verify.metrics import evaluate_metrics
 
+    name = check_choice("scene", params.get("scene", "cavity"), SCENES)
     arrangement, jitter = _arrangement(params["arrangement"])
     sizes = [int(n) for n in params["sizes"]]
     seeds = [int(s) for s in params.get("seeds", [0])] if jitter > 0 else [0]
     radius = float(params.get("radius", 0.1))
-    names = [f"field_u@{radius:g}", f"field_v@{radius:g}"]
+    cavity_names = [f"field_u@{radius:g}", f"field_v@{radius:g}"]
+    metrics = METRICS[name]
+    extra = {"taylor-green": ("decay_rate_signed",), "channel": ("field_u_scaled",)}
+    keys = metrics + extra.get(name, ())
     hs = h_over_dx_schedule(
-        sizes, params.get("h_over_dx", 1.2), params.get("h_mode", "fixed"), params.get("alpha", 0.5)
+        sizes,
+        params.get("h_over_dx", 1.2),
+        params.get("h_mode", "fixed"),
+        params.get("alpha", 0.5),
+        name,
     )
     ref = None
     rows = []
     for n, hdx in zip(sizes, hs):
-        per = {m: [] for m in names}
+        per: dict = {m: [] for m in keys}
         dis, inc, secs = [], [], []
         for seed in seeds:
-            scene = make_scene(
-                n=n,
-                h_over_dx=hdx,
-                arrangement=arrangement,
-                jitter=jitter,
-                seed=seed,
-                operators=params.get("operators", "sph"),
-                wall_method=int(params.get("wall_method", 1)),
-                mode="steady",
-            )
-            ref = ref or solve_reference("fem-cached", scene)
+            scene = _case_scene(name, params, n, hdx, arrangement, jitter, seed)
+            if name == "cavity":
+                ref = ref or solve_reference("fem-cached", scene)
             t0 = time.perf_counter()
             sol = solve(scene)
             secs.append(time.perf_counter() - t0)
-            d = sol.d
-            parts = {"x": d.ps.x[: d.nF], "u": sol.u[:, 0], "v": sol.u[:, 1], "h": d.h}
-            vals = evaluate_metrics(names, parts, None, ref)
-            for m in names:
+            if name == "cavity":
+                d = sol.d
+                parts = {"x": d.ps.x[: d.nF], "u": sol.u[:, 0], "v": sol.u[:, 1], "h": d.h}
+                got = evaluate_metrics(cavity_names, parts, None, ref)
+                vals = {m.split("@")[0]: got[m] for m in cavity_names}
+            else:
+                vals = _exact_values(sol)
+            for m in keys:
                 per[m].append(vals[m])
+            lam = vals.get("laplacian_factor")
             dis.append(sol.info["disorder"]["kernel_sum_rms"])
             inc.append(sol.info.get("ppe_incompatibility", {}).get("relative", 0.0))
         row = {
             "n": n,
-            "dx": 1.0 / (n + 1),
+            "dx": spacing(name, n),
             "h_over_dx": hdx,
             "seeds": seeds,
             "disorder": float(np.mean(dis)),
             "ppe_incompatibility": float(np.max(inc)),
             "timings": {"solve_s": float(np.mean(secs))},
         }
-        for m in names:
-            row[m.split("@")[0]] = float(np.mean(per[m]))
-            row[m.split("@")[0] + "_per_seed"] = [float(v) for v in per[m]]
+        for m in keys:
+            row[m] = float(np.mean(per[m]))
+            row[m + "_per_seed"] = [float(v) for v in per[m]]
+        if lam is not None:  # lambda_V of [16] on the lattice at this h/dx (the channel)
+            row["laplacian_factor"] = float(lam)
         rows.append(row)
-    orders = {
-        m: fitted_order([r["dx"] for r in rows], [r[m] for r in rows])
-        for m in ("field_u", "field_v")
-    }
-    return {
+    orders = {m: fitted_order([r["dx"] for r in rows], [r[m] for r in rows]) for m in metrics}
+    out = {
         "study": "disorder-convergence",
         "arrangement": params["arrangement"],
         "operators": params.get("operators", "sph"),
@@ -163,6 +230,13 @@ def convergence(params: dict) -> dict:
         "rows": rows,
         "orders": orders,
     }
+    if name != "cavity":  # (the cavity's record is unchanged: its cached results stay valid)
+        out["scene"] = name
+        out["reference"] = "exact"
+        del out["metric_radius"]
+        if name == "taylor-green":
+            out["t_end"] = float(params.get("t_end", 0.01))
+    return out
 
 
 def taylor(params: dict) -> dict:
