@@ -157,7 +157,8 @@ def convergence(params: dict) -> dict:
     dict
         ``rows`` (one per N: ``n``, ``dx``, ``h_over_dx``, the scene's ``METRICS`` (seed
         means) and their per-seed values, ``disorder`` (kernel-sum RMS),
-        ``ppe_incompatibility``, ``solve_s``), and ``orders`` {metric: fitted order}.
+        ``ppe_incompatibility`` (the march's: its largest over the steps), ``solve_s``), and
+        ``orders`` {metric: fitted order}.
     """
     from ..isph.solve import solve
     from ..references import solve_reference
@@ -202,7 +203,8 @@ def convergence(params: dict) -> dict:
                 per[m].append(vals[m])
             lam = vals.get("laplacian_factor")
             dis.append(sol.info["disorder"]["kernel_sum_rms"])
-            inc.append(sol.info.get("ppe_incompatibility", {}).get("relative", 0.0))
+            pi = sol.info.get("ppe_incompatibility", {})  # steady: relative; march: per step
+            inc.append(pi.get("relative", pi.get("relative_max", 0.0)))
         row = {
             "n": n,
             "dx": spacing(name, n),

@@ -200,6 +200,25 @@ def build(results, checks) -> Section:
     return sec
 
 
+EXACT_READING = (
+    "Reading the exact scenes (numbers in the tables). At fixed h/dx the corrected operators "
+    "converge on every set: Taylor-Green at second order, the channel at first (its copy wall "
+    "closure is first order). The paper's operators stall on jittered sets: the "
+    "discretisation error of Quinlan et al., O((dx/h)^k), does not shrink at fixed h/dx. On "
+    "the lattice [16] converges to the lambda_V-scaled solution, so against the exact one its "
+    "error levels off at the bias (the Taylor-Green decay-rate error approaches 1 - lambda_V "
+    "from below: a negative order). A relaxed set behaves nearly like the lattice. Along the "
+    "growing-h path [16]'s Taylor-Green field error on jittered sets converges again (the "
+    "discretisation part shrinks with dx/h), but at these N the error at fixed N grows with "
+    "h/dx faster than dx shrinks: on the lattice, and in the channel, whose wall-layer error "
+    "at fixed N grows like (h/dx)^3.8 (measured, corrected operators, h/dx 1.2 -> 2.32), both "
+    "operator sets' errors rise along this path (negative orders). The decay-rate error is "
+    "the sum of a negative smoothing term and the positive explicit-Euler term (dt sigma / 2, "
+    "dt = C dx^2), which cancel near the coarse end of the growing path: its orders there are "
+    "not asymptotic, and on jittered sets with [16] they scatter between seeds by up to 1."
+)
+
+
 def _scene_of(rec) -> str:
     return rec.get("scene", "cavity")  # the cavity's records carry no scene key
 
@@ -220,6 +239,8 @@ def _convergence(sec, results, checks):
     recs = [e.record for e in entries]
     for scene in SCENES:
         mine = [r for r in recs if _scene_of(r) == scene]
+        if scene == "taylor-green" and any(_scene_of(r) != "cavity" for r in recs):
+            sec.add(b.text(EXACT_READING))
         if mine:
             _scene_curves(sec, scene, mine)
     cavity = [r for r in recs if _scene_of(r) == "cavity"]
