@@ -13,8 +13,8 @@ The transforms do not apply: a periodic stencil is diagonalised by the DFT, not 
 DCT/DST the lattice solvers use, so their self-check declines and LU is used.
 
 Off the lattice the corrected operators (``operators = "corrected"``) give a matrix that still
-annihilates the constants but is not symmetric: its left null vector y is then computed
-(``incompatibility.left_null_vector``) and the source projected along it,
+annihilates the constants but is not symmetric: its left null vector y is then computed (by
+``incompatibility.left_null_vector``'s construction) and the source projected along it,
 b - y (y^T b) / (y^T y), instead of removing its mean (the march has already projected along
 the same y, so this is a no-op to rounding there). The symmetric path is unchanged.
 
@@ -31,28 +31,35 @@ from ...errors import NumericalError
 from .base import WallMethod
 
 SYMMETRY_TOL = 1e-12
+CONSTANTS_TOL = 1e-11  # |A 1| / |A|: constants in the null space (rounding)
 
 
 def compatible_solver(A: sp.csr_matrix, gauge: int):
     """Solver of the singular PPE with constant (right) null space: zero-mean solution of the
     projected (compatible) system; the projection removes the mean when A is symmetric, the
     component along the computed left null vector otherwise. Returns (solve, name)."""
+    A = sp.csr_matrix(A)
     scale = abs(A).max()
-    null = None
-    if not abs(A - A.T).max() <= SYMMETRY_TOL * scale:
-        from ..incompatibility import annihilates_constants, left_null_vector
-
-        if not annihilates_constants(A):
-            raise NumericalError(
-                "periodic PPE: the matrix does not annihilate the constants "
-                f"(|A 1| = {np.abs(A @ np.ones(A.shape[1])).max():.3g}); the zero-mean gauge "
-                "needs them as its null space"
-            )
-        null = left_null_vector(A, gauge)
+    symmetric = abs(A - A.T).max() <= SYMMETRY_TOL * scale
+    if not symmetric and not np.abs(A @ np.ones(A.shape[1])).max() <= CONSTANTS_TOL * scale:
+        raise NumericalError(
+            "periodic PPE: the matrix does not annihilate the constants "
+            f"(|A 1| = {np.abs(A @ np.ones(A.shape[1])).max():.3g}); the zero-mean gauge "
+            "needs them as its null space"
+        )
     keep = np.ones(A.shape[0])
     keep[gauge] = 0.0
     Ag = sp.diags(keep) @ A + sp.csr_matrix(([1.0], ([gauge], [gauge])), shape=A.shape)
     lu = spla.splu(Ag.tocsc(), permc_spec="MMD_AT_PLUS_A")
+    null = None
+    if not symmetric:
+        # A^T y = 0 with y_g = 1 is A_g^T y = e_g - a_g (a_g: the replaced row), one
+        # transposed solve with the same factors (as isph.incompatibility.left_null_vector,
+        # a layer above this one)
+        rhs = -A[gauge].toarray().ravel()
+        rhs[gauge] += 1.0
+        null = lu.solve(rhs, trans="T")
+        null = null + lu.solve(rhs - Ag.T @ null, trans="T")  # one refinement step
 
     def solve(b):
         # the projection onto the range of A (constants, or y, removed)
