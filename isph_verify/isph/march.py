@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import NumericalError
+from .banded import banded
 from .discretisation import Discretisation
 from .walls import PressureSystem
 
@@ -37,15 +38,17 @@ class MarchOperators:
     """The constant blocks one step needs, sliced and multiplied out once."""
 
     def __init__(self, d: Discretisation, system: PressureSystem):
-        n_eq = system.n_eq
-        # velocities are stacked (u then v, length 2 nF) so each operator is one product
+        n_eq, nF = system.n_eq, d.nF
+        # velocities are stacked (u then v, length 2 nF) so each operator is one product; on
+        # the lattice the fluid blocks are applied as diagonals, bit for bit (``banded``)
         VFF = d.VFF
-        self.V = sp.block_diag([VFF, VFF], format="csr")
+        self.V = banded(sp.block_diag([VFF, VFF], format="csr"), 2 * nF, 2 * nF)
         self.forcing = d.forcing.T.ravel()
-        self.D = sp.hstack([d.DxF[:n_eq], d.DyF[:n_eq]], format="csr")
+        self.D = banded(sp.hstack([d.DxF[:n_eq], d.DyF[:n_eq]], format="csr"), nF, 2 * nF)
         self.div_wall = d.div_wall[:n_eq]
         # pressure gradient [14] of the implicit unknowns (p_all = T x) and of explicit values
-        self.GT = sp.vstack([d.Gx @ system.T, d.Gy @ system.T], format="csr")
+        GT = sp.vstack([d.Gx @ system.T, d.Gy @ system.T], format="csr")
+        self.GT = banded(GT, 2 * nF, min(nF, n_eq))
         self.explicit = system.explicit
         if self.explicit:
             B = slice(n_eq, d.n)
@@ -63,6 +66,11 @@ class MarchOperators:
 
         self.null = inc.ppe_null_vector(d, system)
         self.incompatibility: list = []  # relative size of the projected part, per step
+        # work arrays of ``step`` (a step allocates only what it returns)
+        self._t = np.empty(2 * nF)
+        self._us = np.empty(2 * nF)
+        self._rhs = np.empty(n_eq)
+        self._grad = np.empty(2 * nF)
 
 
 def closure(
@@ -77,7 +85,13 @@ def closure(
 
 
 def step(
-    ops: MarchOperators, solve, u: np.ndarray, pe: np.ndarray, dt: float, homogeneous: bool = False
+    ops: MarchOperators,
+    solve,
+    u: np.ndarray,
+    pe: np.ndarray,
+    dt: float,
+    homogeneous: bool = False,
+    out: np.ndarray | None = None,
 ):
     """One step [6]-[11] of the frozen scheme.
 
@@ -96,14 +110,24 @@ def step(
     homogeneous : bool
         Drop every term that does not depend on the state (walls, body force, the closure's
         affine part): the linear part of the affine step map (``stability.step_operator``).
+    out : ndarray (2 nF,), optional
+        Where to write the new velocities (not ``u``); a new array by default.
 
     Returns
     -------
     u_new, x, pe : ndarray
         Velocities at t + dt, the PPE unknowns and the (shifted) explicit pressures.
     """
-    us = u + dt * (ops.V @ u) if homogeneous else u + dt * (ops.V @ u + ops.forcing)  # [6]-[7]
-    rhs = (ops.D @ us if homogeneous else ops.D @ us + ops.div_wall) / dt  # [9] source
+    # in place, in the order of u + dt * (V u + f) and (D u* + div_wall) / dt: same bits
+    t = ops.V.matvec(u, out=ops._t)
+    if not homogeneous:
+        np.add(t, ops.forcing, out=t)
+    np.multiply(t, dt, out=t)
+    us = np.add(u, t, out=ops._us)  # [6]-[7]
+    rhs = ops.D.matvec(us, out=ops._rhs)
+    if not homogeneous:
+        np.add(rhs, ops.div_wall, out=rhs)
+    np.divide(rhs, dt, out=rhs)  # [9] source
     if ops.null is not None:
         from .incompatibility import project
 
@@ -122,10 +146,11 @@ def step(
     else:
         rhs[ops.gauge] = 0.0
         x = solve(rhs)
-    grad = ops.GT @ x  # [14]
+    grad = ops.GT.matvec(x, out=ops._grad)  # [14]
     if ops.explicit:
         grad += ops.G_exp @ pe
-    return us - dt * grad, x, pe  # [10]-[11]
+    np.multiply(grad, dt, out=grad)
+    return np.subtract(us, grad, out=out), x, pe  # [10]-[11]
 
 
 # the march stops (NumericalError) when max|u| exceeds this multiple of the largest velocity
@@ -188,13 +213,21 @@ def march(
         0.0 if d.g is None else float(np.abs(d.g).max(initial=0.0)),
     )
     bound = GROWTH_LIMIT * (scale if scale > 0 else 1.0)
+    u_next, w = np.empty_like(u), np.empty_like(u)  # the other state buffer, |u_new - u|
+    # an upper bound of max|u| (max|u_new| <= max|u| + max|u_new - u|, with a margin for
+    # rounding): max|u_new| itself is computed only when the bound reaches the limit
+    umax_bound = float(np.max(np.abs(u), initial=0.0))
     while step_no < max_steps and t < t_end - 0.5 * dt:
         if ops.explicit:  # the method's explicit closure, from the pressures of time t
             pe = closure(ops, x, pe)
-        u_new, x, pe = step(ops, solve, u, pe, dt)
-        rate = float(np.max(np.abs(u_new - u))) / dt
-        umax = float(np.max(np.abs(u_new)))
-        if not (np.isfinite(rate) and umax <= bound):
+        u_new, x, pe = step(ops, solve, u, pe, dt, out=u_next)
+        dmax = float(np.abs(np.subtract(u_new, u, out=w), out=w).max())
+        rate = dmax / dt
+        umax_bound = (umax_bound + dmax) * (1.0 + 1e-12)
+        if umax_bound > bound and np.isfinite(rate):
+            umax_bound = float(np.max(np.abs(u_new, out=w)))  # exact
+        if not (np.isfinite(rate) and umax_bound <= bound):
+            umax = float(np.max(np.abs(u_new)))
             c = dt / d.ps.dx**2
             limit = stable_courant() if callable(stable_courant) else stable_courant
             lim = "unknown" if limit is None else f"{limit:.6g}"
@@ -203,7 +236,7 @@ def march(
                 f"{umax:.3g} > {bound:.3g}): C = {c:.6g}, predicted stable limit C <= {lim}; "
                 "the step operator grows, nothing was written"
             )
-        u = u_new
+        u, u_next = u_new, u
         step_no += 1
         t = step_no * dt
         while snaps and t >= snaps[0] - 0.5 * dt:
