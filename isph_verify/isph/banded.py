@@ -88,17 +88,41 @@ def banded(M: sp.csr_matrix, rows: int, cols: int) -> BandedMatrix:
         descending = True
     else:
         return BandedMatrix(None, M)
-    k = np.unique(col[inside] - row[inside])
+    r_in, c_in = row[inside], col[inside]
+    kk = c_in - r_in  # the diagonal of each entry; k: the diagonals present, ascending
+    present = np.bincount(kk + rows, minlength=rows + cols) > 0
+    k = np.flatnonzero(present) - rows
     work = np.clip(np.minimum(rows + k, cols) - np.maximum(0, k), 0, None).sum()
-    if work > MAX_FILL * max(int(inside.sum()), 1):
+    if work > MAX_FILL * max(r_in.size, 1):
         return BandedMatrix(None, M)
-    block = sp.coo_matrix((M.data[inside], (row[inside], col[inside])), shape=(rows, cols)).todia()
-    order = np.argsort(block.offsets)
-    if descending:
-        order = order[::-1]
-    band = sp.dia_matrix((block.data[order], block.offsets[order]), shape=(rows, cols))
+    slot = np.cumsum(present) - 1  # diagonal -> its row in the DIA data
+    if descending:  # applied from the last column to the first, as the CSR rows run
+        slot, k = k.size - 1 - slot, k[::-1]
+    data = np.zeros((k.size, cols))
+    data[slot[kk + rows], c_in] = M.data[inside]
+    band = sp.dia_matrix((data, k), shape=(rows, cols))
     keep = ~inside  # the rest keeps the CSR order within each row
     indptr = np.concatenate([[0], np.cumsum(np.bincount(row[keep], minlength=M.shape[0]))])
     rest = sp.csr_matrix((M.data[keep], col[keep], indptr.astype(M.indptr.dtype)), shape=M.shape)
     rest.has_sorted_indices = not descending
     return BandedMatrix(band, rest, descending)
+
+
+class TwoBlocks:
+    """``blockdiag(A, A) @ x`` as two products with the one ``BandedMatrix`` A (its
+    diagonals are read from cache the second time; the same sums as the stacked product)."""
+
+    def __init__(self, A: BandedMatrix):
+        self.A = A
+        m, n = A.shape
+        self.shape = (2 * m, 2 * n)
+
+    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        m, n = self.A.shape
+        y = np.empty(2 * m) if out is None else out
+        self.A.matvec(x[:n], out=y[:m])
+        self.A.matvec(x[n:], out=y[m:])
+        return y
+
+    def __matmul__(self, x: np.ndarray) -> np.ndarray:
+        return self.matvec(np.asarray(x, dtype=float))

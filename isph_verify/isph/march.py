@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import NumericalError
-from .banded import banded
+from .banded import TwoBlocks, banded
 from .discretisation import Discretisation
 from .walls import PressureSystem
 
@@ -41,8 +41,7 @@ class MarchOperators:
         n_eq, nF = system.n_eq, d.nF
         # velocities are stacked (u then v, length 2 nF) so each operator is one product; on
         # the lattice the fluid blocks are applied as diagonals, bit for bit (``banded``)
-        VFF = d.VFF
-        self.V = banded(sp.block_diag([VFF, VFF], format="csr"), 2 * nF, 2 * nF)
+        self.V = TwoBlocks(banded(d.VFF, nF, nF))  # the same V_FF for u and v
         self.forcing = d.forcing.T.ravel()
         self.D = banded(sp.hstack([d.DxF[:n_eq], d.DyF[:n_eq]], format="csr"), nF, 2 * nF)
         self.div_wall = d.div_wall[:n_eq]
@@ -71,6 +70,49 @@ class MarchOperators:
         self._us = np.empty(2 * nF)
         self._rhs = np.empty(n_eq)
         self._grad = np.empty(2 * nF)
+
+
+class CosinePPE:
+    """Method 1's pin-gauged cosine-transform PPE solve (the singular branch of
+    ``lattice_solvers.gauged_solver``: the gauge row absorbs the mean, then the level is fixed
+    at the gauge) with its grid kept and the transforms in place. It overwrites the
+    right-hand side (the step's work array). ``step_solver`` uses it only where it
+    reproduces the gauged solver bit for bit."""
+
+    def __init__(self, ts, gauge: int):
+        self.ts, self.gauge = ts, gauge
+        self.grid = np.empty(ts.shape)
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        from scipy.fft import dctn, idctn
+
+        g, level = self.gauge, b[self.gauge]
+        b[g] = 0.0
+        b[g] = -b.sum()
+        self.grid.reshape(-1)[self.ts.flat] = b
+        xh = dctn(self.grid, type=2, norm="ortho", overwrite_x=True)
+        np.divide(xh, self.ts.lam, out=xh)
+        y = idctn(xh, type=2, norm="ortho", overwrite_x=True).ravel()[self.ts.flat]
+        y -= y[g] - level
+        return y
+
+
+def step_solver(d: Discretisation, system: PressureSystem):
+    """The PPE solve of a step, ``(solve, name)``: ``system.solver(d)``, or on the lattice for
+    Method 1 the same solve with its work arrays kept (``CosinePPE``), once it is checked to
+    give the same bits on a random right-hand side."""
+    solve, name = system.solver(d)
+    if name != "dct-transform" or system.method.gauge != "pin" or system.explicit:
+        return solve, name
+    from .lattice_solvers import NotDiagonal, TransformSolver
+
+    try:
+        fast = CosinePPE(TransformSolver(system.A, d.ps.ij[: system.n_eq], "dct"), system.gauge)
+    except NotDiagonal:
+        return solve, name
+    b = np.random.default_rng(3).standard_normal(system.n_eq)
+    b[system.gauge] = 0.0  # as the step gives it
+    return (fast, name) if np.array_equal(fast(b.copy()), solve(b)) else (solve, name)
 
 
 def closure(
@@ -196,7 +238,7 @@ def march(
     """
     t0 = time.perf_counter()
     ops = MarchOperators(d, system)
-    solve, solver_name = system.solver(d)
+    solve, solver_name = step_solver(d, system)
     t_fact = time.perf_counter() - t0
     dt, nF, n_eq = d.dt, d.nF, system.n_eq
     u = np.zeros(2 * nF) if u0 is None else u0.T.ravel().copy()

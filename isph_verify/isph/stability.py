@@ -56,15 +56,16 @@ class StepOperator:
     d : Discretisation
     system : PressureSystem
     ops, solve : optional
-        ``march.MarchOperators(d, system)`` and ``system.solver(d)[0]``, reused if given.
+        ``march.MarchOperators(d, system)`` and ``march.step_solver(d, system)[0]``, reused
+        if given.
     """
 
     def __init__(self, d, system, ops=None, solve=None):
-        from .march import MarchOperators
+        from .march import MarchOperators, step_solver
 
         self.d, self.system = d, system
         self.ops = MarchOperators(d, system) if ops is None else ops
-        self.solve = system.solver(d)[0] if solve is None else solve
+        self.solve = step_solver(d, system)[0] if solve is None else solve
         self.n2 = 2 * d.nF
         self.ne = d.n - system.n_eq if self.ops.explicit else 0
         self.size = self.n2 + self.ne
