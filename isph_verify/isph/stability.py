@@ -48,6 +48,17 @@ LIMIT_RTOL = 1e-4  # relative width of the bracket of the stable limit
 LEFT_SHIFT = 0.5
 
 
+def one_blas_thread():
+    """One BLAS thread for ARPACK: its Arnoldi updates are level-2 BLAS on 20 000 x 40 at
+    N = 100, memory bound, and on a shared machine a busy core stalls every spinning BLAS
+    thread (measured: the N = 100 check, 562 steps, spent 31 s in ``dnaupd`` with two
+    threads on a loaded 2-core machine, 0.5 s with one; steady.py does the same for
+    GMRES)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 class StepOperator:
     """The linear part of one frozen step as a ``LinearOperator`` over (u_F, dt pe).
 
@@ -127,15 +138,16 @@ def _largest(A, v0, shift):
     both fail, a power iteration on S itself (not on S - shift) estimates rho(S)."""
     for ncv in (ARPACK_NCV, 2 * ARPACK_NCV):
         try:
-            lam, vec = spla.eigs(
-                A,
-                k=1,
-                which="LM",
-                ncv=min(ncv, A.shape[0] - 1),
-                tol=ARPACK_TOL,
-                v0=v0,
-                maxiter=ARPACK_MAXITER,
-            )
+            with one_blas_thread():
+                lam, vec = spla.eigs(
+                    A,
+                    k=1,
+                    which="LM",
+                    ncv=min(ncv, A.shape[0] - 1),
+                    tol=ARPACK_TOL,
+                    v0=v0,
+                    maxiter=ARPACK_MAXITER,
+                )
             return complex(lam[0]) + shift, np.real(vec[:, 0]) + np.imag(vec[:, 0]), True
         except spla.ArpackNoConvergence:
             continue
@@ -297,9 +309,16 @@ def viscous_courant(d) -> float:
     V = d.VFF
     v0 = 1.0 + 0.1 * np.random.default_rng(7).standard_normal(V.shape[0])  # not a null vector
     try:
-        lam = spla.eigs(
-            V, k=1, which="LM", tol=1e-8, return_eigenvectors=False, v0=v0, maxiter=20 * V.shape[0]
-        )
+        with one_blas_thread():
+            lam = spla.eigs(
+                V,
+                k=1,
+                which="LM",
+                tol=1e-8,
+                return_eigenvectors=False,
+                v0=v0,
+                maxiter=20 * V.shape[0],
+            )
         rad = float(abs(lam[0]))
     except (spla.ArpackNoConvergence, spla.ArpackError):  # Gershgorin bound: safe
         rad = float(abs(V).sum(axis=1).max())
