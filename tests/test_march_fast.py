@@ -27,7 +27,7 @@ def _blocks(d, system):
         (dict(n=12, wall_method=1), True),
         (dict(n=12, wall_method=2), True),
         (dict(n=12, wall_method=3), True),
-        (dict(n=12, h_over_dx=1.2), True),
+        (dict(n=30, h_over_dx=1.2), True),  # a two-layer stencil: fewer interior rows
         (dict(n=12, arrangement="jittered", jitter=0.2), False),  # off the lattice: CSR
     ],
 )
@@ -47,17 +47,21 @@ def test_banded_keeps_a_descending_row_order_and_refuses_a_mixed_one():
     rng = np.random.default_rng(1)
     n = 30
     dense = np.zeros((n, n + 4))
-    for i in range(n):  # a 3-point band plus two far columns per row
+    for i in range(n):  # a 3-point band; the last three rows also read a far column (a wall)
         lo, hi = max(i - 1, 0), min(i + 2, n)
         dense[i, lo:hi] = rng.standard_normal(hi - lo)
-        dense[i, n + i % 4] = rng.standard_normal()
+        if i >= n - 3:
+            dense[i, n + i % 4] = rng.standard_normal()
     M = sp.csr_matrix(dense)
     x = rng.standard_normal(n + 4) * 10.0 ** rng.integers(-8, 8, n + 4)  # order matters
     order = np.lexsort((-M.indices, np.repeat(np.arange(n), np.diff(M.indptr))))
     desc = sp.csr_matrix((M.data[order], M.indices[order], M.indptr), shape=M.shape)
     for A in (M, desc):
-        B = banded(A, n, n)
-        assert B.band is not None and B.rest.nnz == n
+        B = banded(A, n, n)  # the rows that read the far columns stay CSR
+        assert B.band is not None and B.rest.nnz == A[n - 3 :].nnz
+        assert np.array_equal(B @ x, A @ x)
+        B = banded(A, n // 2, n)  # the lower half in the rest
+        assert B.band is not None and B.rest.nnz == A[n // 2 :].nnz
         assert np.array_equal(B @ x, A @ x)
     mixed = desc.copy()
     mixed.indices[:2], mixed.data[:2] = mixed.indices[1::-1].copy(), mixed.data[1::-1].copy()
@@ -81,6 +85,10 @@ def test_method_1_solve_is_the_gauged_solver_bit_for_bit():
         b = rng.standard_normal(system.n_eq)
         b[system.gauge] = level
         assert np.array_equal(fast(b.copy()), solve(b))
+    scattered = mm.CosinePPE(fast.ts, system.gauge, 0)  # no block: every unknown scattered
+    assert scattered.block is None
+    b = rng.standard_normal(system.n_eq)
+    assert np.array_equal(scattered(b.copy()), solve(b))
     d2, system2, _ = discretise(make_scene(n=16, mode="march", wall_method=2))
     assert not isinstance(mm.step_solver(d2, system2)[0], mm.CosinePPE)
 

@@ -2,12 +2,12 @@
 
 On the lattice (h = dx, fluid particles numbered row by row) a stencil operator's fluid block
 has a few constant index offsets, so it is stored as diagonals: ``dia_matvec`` streams them
-with no column indices (measured 1.6x a CSR product at 100 x 100). The entries outside the
-block (wall rows and columns) stay CSR. Both kernels accumulate ``y += A x`` (scipy's
-sparsetools), and the two parts are applied in the order in which the CSR product visits a
-row's entries, so every row is summed in the same order as ``M @ x``: the product is bit for
-bit the CSR product (the diagonals' padding adds exact zeros). Off the lattice (many
-offsets) or when a row's order cannot be reproduced, everything stays CSR.
+with no column indices (measured 1.6x a CSR product at 100 x 100). A row goes to the
+diagonals only if all its entries lie in the block (interior rows); the rows that also read
+walls stay CSR. Each row is thus summed by one kernel, in the order of the CSR product
+``M @ x`` (the diagonals applied in the direction in which the CSR rows run; their padding
+adds exact zeros): the product is bit for bit the CSR product. Off the lattice (many
+offsets) or when the rows do not all run one way, everything stays CSR.
 """
 
 from __future__ import annotations
@@ -21,79 +21,76 @@ MAX_FILL = 1.5
 
 
 class BandedMatrix:
-    """``M @ x`` of a CSR matrix as the diagonals of its block ``M[:rows, :cols]`` plus the
-    CSR rest, summed in ``M``'s own order (see the module docstring)."""
+    """``M @ x`` as diagonals (``band``, rows that lie in the block) plus a CSR ``rest``
+    (the other rows); ``band=None``: all CSR."""
 
-    def __init__(self, band: sp.dia_matrix | None, rest: sp.csr_matrix, rest_first: bool = True):
-        self.band, self.rest, self.rest_first = band, rest, rest_first
+    def __init__(self, band: sp.dia_matrix | None, rest: sp.csr_matrix):
+        self.band, self.rest = band, rest
         self.shape = rest.shape
         if band is not None:
             self.offsets = band.offsets.astype(rest.indices.dtype)
             self.diags = np.ascontiguousarray(band.data)
+            # rows [r0, r1) of the first diagonal: assigned, so y needs no zeroing there
+            m, n = band.shape
+            k = int(self.offsets[0])
+            self.r0 = max(0, -k)
+            self.r1 = max(self.r0, min(m, n - k, self.diags.shape[1] - k))
 
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """y = M x into ``out`` (contiguous float64, overwritten) or a new array."""
         x = np.ascontiguousarray(x, dtype=np.float64)
         if out is None:
-            y = np.zeros(self.shape[0])
+            y = np.empty(self.shape[0])
         else:
             if not (out.flags.c_contiguous and out.dtype == np.float64):
                 raise ValueError("banded: out must be a contiguous float64 array")
             y = out
-            y.fill(0.0)
-        if self.rest_first:
-            self._rest(x, y)
-            self._band(x, y)
-        else:
-            self._band(x, y)
-            self._rest(x, y)
-        return y
-
-    def _band(self, x, y):
         if self.band is None:
-            return
-        m, n = self.band.shape
-        dia_matvec(m, n, len(self.offsets), self.diags.shape[1], self.offsets, self.diags, x, y)
-
-    def _rest(self, x, y):
+            y.fill(0.0)
+        else:
+            r0, r1, k = self.r0, self.r1, int(self.offsets[0])
+            y[:r0] = 0.0
+            y[r1:] = 0.0
+            np.multiply(self.diags[0, r0 + k : r1 + k], x[r0 + k : r1 + k], out=y[r0:r1])
+            m, n = self.band.shape
+            nd, L = self.diags.shape
+            dia_matvec(m, n, nd - 1, L, self.offsets[1:], self.diags[1:], x, y)
         r = self.rest
         if r.nnz:
             csr_matvec(r.shape[0], r.shape[1], r.indptr, r.indices, r.data, x, y)
+        return y
 
     def __matmul__(self, x: np.ndarray) -> np.ndarray:
         return self.matvec(np.asarray(x, dtype=float))
 
 
 def banded(M: sp.csr_matrix, rows: int, cols: int) -> BandedMatrix:
-    """``M`` as a ``BandedMatrix`` over its block ``[:rows, :cols]``; all CSR (no diagonals)
-    when they do not pay (off the lattice) or cannot reproduce its summation order.
-
-    The CSR product sums row i in the order of ``M.indices``; it is reproduced when every row
-    of the block runs in one direction, the same for all rows (ascending: block then rest,
-    whose columns are >= ``cols``; descending: rest then block), with the diagonals applied in
-    that direction.
-    """
+    """``M`` as a ``BandedMatrix`` whose diagonals hold the rows of ``M[:rows]`` that read
+    only columns ``< cols``; all CSR when diagonals do not pay (off the lattice) or the rows
+    do not all run in one direction (ascending or descending columns)."""
     M = sp.csr_matrix(M, dtype=np.float64, copy=True)
     M.eliminate_zeros()  # stored zeros add exact zeros: dropping them keeps every sum
+    M.indices = M.indices.astype(M.indptr.dtype)
     if M.nnz == 0:
         return BandedMatrix(None, M)
     row = np.repeat(np.arange(M.shape[0]), np.diff(M.indptr))
     col = M.indices
-    inside = (row < rows) & (col < cols)
-    same_row = row[1:] == row[:-1]
-    step = np.diff(col)[same_row]
+    step = np.diff(col)[row[1:] == row[:-1]]
     if np.all(step > 0):
         descending = False
     elif np.all(step < 0):
         descending = True
     else:
         return BandedMatrix(None, M)
+    outside = (row >= rows) | (col >= cols)
+    pure = np.bincount(row[outside], minlength=M.shape[0]) == 0  # rows wholly in the block
+    inside = pure[row]
     r_in, c_in = row[inside], col[inside]
     kk = c_in - r_in  # the diagonal of each entry; k: the diagonals present, ascending
     present = np.bincount(kk + rows, minlength=rows + cols) > 0
     k = np.flatnonzero(present) - rows
     work = np.clip(np.minimum(rows + k, cols) - np.maximum(0, k), 0, None).sum()
-    if work > MAX_FILL * max(r_in.size, 1):
+    if k.size == 0 or work > MAX_FILL * r_in.size:
         return BandedMatrix(None, M)
     slot = np.cumsum(present) - 1  # diagonal -> its row in the DIA data
     if descending:  # applied from the last column to the first, as the CSR rows run
@@ -104,8 +101,7 @@ def banded(M: sp.csr_matrix, rows: int, cols: int) -> BandedMatrix:
     keep = ~inside  # the rest keeps the CSR order within each row
     indptr = np.concatenate([[0], np.cumsum(np.bincount(row[keep], minlength=M.shape[0]))])
     rest = sp.csr_matrix((M.data[keep], col[keep], indptr.astype(M.indptr.dtype)), shape=M.shape)
-    rest.has_sorted_indices = not descending
-    return BandedMatrix(band, rest, descending)
+    return BandedMatrix(band, rest)
 
 
 class TwoBlocks:

@@ -65,6 +65,9 @@ class MarchOperators:
 
         self.null = inc.ppe_null_vector(d, system)
         self.incompatibility: list = []  # relative size of the projected part, per step
+        # the walls' and body force's few nonzeros: adding the zeros elsewhere changes no bit
+        self._f_at = np.flatnonzero(self.forcing)
+        self._w_at = np.flatnonzero(self.div_wall)
         # work arrays of ``step`` (a step allocates only what it returns)
         self._t = np.empty(2 * nF)
         self._us = np.empty(2 * nF)
@@ -77,22 +80,46 @@ class CosinePPE:
     ``lattice_solvers.gauged_solver``: the gauge row absorbs the mean, then the level is fixed
     at the gauge) with its grid kept and the transforms in place. It overwrites the
     right-hand side (the step's work array). ``step_solver`` uses it only where it
-    reproduces the gauged solver bit for bit."""
+    reproduces the gauged solver bit for bit.
 
-    def __init__(self, ts, gauge: int):
+    The grid is held transposed (rows = the lattice's second index), where the fluid
+    unknowns, numbered row by row, are one rectangle: copied as a block instead of scattered
+    one by one; the transforms run over the axes in the gauged solver's order (1, 0), which
+    gives the same bits.
+    """
+
+    def __init__(self, ts, gauge: int, n_block: int):
         self.ts, self.gauge = ts, gauge
-        self.grid = np.empty(ts.shape)
+        Mi, Mj = ts.shape
+        self.grid = np.empty((Mj, Mi))
+        self.lam = np.ascontiguousarray(ts.lam.T)
+        flat = (ts.flat % Mj) * Mi + ts.flat // Mj  # positions in the transposed grid
+        self.block, self.m = None, 0
+        if n_block > 0:  # the first n_block unknowns one rectangle, row by row?
+            (j0, i0), (j1, i1) = divmod(int(flat[0]), Mi), divmod(int(flat[n_block - 1]), Mi)
+            rect = ((j0 + np.arange(j1 - j0 + 1))[:, None] * Mi + np.arange(i0, i1 + 1)).ravel()
+            if np.array_equal(flat[:n_block], rect):
+                self.block, self.m = (slice(j0, j1 + 1), slice(i0, i1 + 1)), n_block
+                self.block_shape = (j1 - j0 + 1, i1 - i0 + 1)
+        self.rest = flat[self.m :]
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
         from scipy.fft import dctn, idctn
 
-        g, level = self.gauge, b[self.gauge]
+        g, level, m = self.gauge, b[self.gauge], self.m
         b[g] = 0.0
         b[g] = -b.sum()
-        self.grid.reshape(-1)[self.ts.flat] = b
-        xh = dctn(self.grid, type=2, norm="ortho", overwrite_x=True)
-        np.divide(xh, self.ts.lam, out=xh)
-        y = idctn(xh, type=2, norm="ortho", overwrite_x=True).ravel()[self.ts.flat]
+        grid = self.grid
+        if self.block is not None:
+            grid[self.block] = b[:m].reshape(self.block_shape)
+        grid.reshape(-1)[self.rest] = b[m:]
+        xh = dctn(grid, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        np.divide(xh, self.lam, out=xh)
+        x = idctn(xh, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        y = np.empty_like(b)
+        if self.block is not None:
+            y[:m].reshape(self.block_shape)[...] = x[self.block]
+        y[m:] = x.reshape(-1)[self.rest]
         y -= y[g] - level
         return y
 
@@ -107,7 +134,8 @@ def step_solver(d: Discretisation, system: PressureSystem):
     from .lattice_solvers import NotDiagonal, TransformSolver
 
     try:
-        fast = CosinePPE(TransformSolver(system.A, d.ps.ij[: system.n_eq], "dct"), system.gauge)
+        ts = TransformSolver(system.A, d.ps.ij[: system.n_eq], "dct")
+        fast = CosinePPE(ts, system.gauge, min(d.nF, system.n_eq))
     except NotDiagonal:
         return solve, name
     b = np.random.default_rng(3).standard_normal(system.n_eq)
@@ -163,12 +191,12 @@ def step(
     # in place, in the order of u + dt * (V u + f) and (D u* + div_wall) / dt: same bits
     t = ops.V.matvec(u, out=ops._t)
     if not homogeneous:
-        np.add(t, ops.forcing, out=t)
+        t[ops._f_at] += ops.forcing[ops._f_at]
     np.multiply(t, dt, out=t)
     us = np.add(u, t, out=ops._us)  # [6]-[7]
     rhs = ops.D.matvec(us, out=ops._rhs)
     if not homogeneous:
-        np.add(rhs, ops.div_wall, out=rhs)
+        rhs[ops._w_at] += ops.div_wall[ops._w_at]
     np.divide(rhs, dt, out=rhs)  # [9] source
     if ops.null is not None:
         from .incompatibility import project
