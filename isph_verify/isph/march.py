@@ -3,7 +3,9 @@
 Per step: explicit viscous predictor [6]-[7] (no position update [8]: particles are frozen),
 PPE [9] for P at t + dt with the divergence [15] of u* as source, curl-free correction [10]-[11]
 with the gradient [14]. Every operator block is sliced once and the PPE matrix is factorised
-(or transformed, see ``lattice_solvers``) once; a step is a handful of sparse products.
+(or transformed, see ``lattice_solvers``) once; a step is a handful of sparse products (on
+the lattice as diagonals, ``banded``) into work arrays kept from step to step, with the same
+bits as the plain CSR products (tests/test_march_fast.py).
 """
 
 from __future__ import annotations
