@@ -3,7 +3,9 @@
 Per step: explicit viscous predictor [6]-[7] (no position update [8]: particles are frozen),
 PPE [9] for P at t + dt with the divergence [15] of u* as source, curl-free correction [10]-[11]
 with the gradient [14]. Every operator block is sliced once and the PPE matrix is factorised
-(or transformed, see ``lattice_solvers``) once; a step is a handful of sparse products.
+(or transformed, see ``lattice_solvers``) once; a step is a handful of sparse products (on
+the lattice as diagonals, ``banded``) into work arrays kept from step to step, with the same
+bits as the plain CSR products (tests/test_march_fast.py).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import NumericalError
+from .banded import TwoBlocks, banded
 from .discretisation import Discretisation
 from .walls import PressureSystem
 
@@ -37,15 +40,16 @@ class MarchOperators:
     """The constant blocks one step needs, sliced and multiplied out once."""
 
     def __init__(self, d: Discretisation, system: PressureSystem):
-        n_eq = system.n_eq
-        # velocities are stacked (u then v, length 2 nF) so each operator is one product
-        VFF = d.VFF
-        self.V = sp.block_diag([VFF, VFF], format="csr")
+        n_eq, nF = system.n_eq, d.nF
+        # velocities are stacked (u then v, length 2 nF) so each operator is one product; on
+        # the lattice the fluid blocks are applied as diagonals, bit for bit (``banded``)
+        self.V = TwoBlocks(banded(d.VFF, nF, nF))  # the same V_FF for u and v
         self.forcing = d.forcing.T.ravel()
-        self.D = sp.hstack([d.DxF[:n_eq], d.DyF[:n_eq]], format="csr")
+        self.D = banded(sp.hstack([d.DxF[:n_eq], d.DyF[:n_eq]], format="csr"), nF, 2 * nF)
         self.div_wall = d.div_wall[:n_eq]
         # pressure gradient [14] of the implicit unknowns (p_all = T x) and of explicit values
-        self.GT = sp.vstack([d.Gx @ system.T, d.Gy @ system.T], format="csr")
+        GT = sp.vstack([d.Gx @ system.T, d.Gy @ system.T], format="csr")
+        self.GT = banded(GT, 2 * nF, min(nF, n_eq))
         self.explicit = system.explicit
         if self.explicit:
             B = slice(n_eq, d.n)
@@ -63,6 +67,82 @@ class MarchOperators:
 
         self.null = inc.ppe_null_vector(d, system)
         self.incompatibility: list = []  # relative size of the projected part, per step
+        # the walls' and body force's few nonzeros: adding the zeros elsewhere changes no bit
+        self._f_at = np.flatnonzero(self.forcing)
+        self._w_at = np.flatnonzero(self.div_wall)
+        # work arrays of ``step`` (a step allocates only what it returns)
+        self._t = np.empty(2 * nF)
+        self._us = np.empty(2 * nF)
+        self._rhs = np.empty(n_eq)
+        self._grad = np.empty(2 * nF)
+
+
+class CosinePPE:
+    """Method 1's pin-gauged cosine-transform PPE solve (the singular branch of
+    ``lattice_solvers.gauged_solver``: the gauge row absorbs the mean, then the level is fixed
+    at the gauge) with its grid kept and the transforms in place. It overwrites the
+    right-hand side (the step's work array). ``step_solver`` uses it only where it
+    reproduces the gauged solver bit for bit.
+
+    The grid is held transposed (rows = the lattice's second index), where the fluid
+    unknowns, numbered row by row, are one rectangle: copied as a block instead of scattered
+    one by one; the transforms run over the axes in the gauged solver's order (1, 0), which
+    gives the same bits.
+    """
+
+    def __init__(self, ts, gauge: int, n_block: int):
+        self.ts, self.gauge = ts, gauge
+        Mi, Mj = ts.shape
+        self.grid = np.empty((Mj, Mi))
+        self.lam = np.ascontiguousarray(ts.lam.T)
+        flat = (ts.flat % Mj) * Mi + ts.flat // Mj  # positions in the transposed grid
+        self.block, self.m = None, 0
+        if n_block > 0:  # the first n_block unknowns one rectangle, row by row?
+            (j0, i0), (j1, i1) = divmod(int(flat[0]), Mi), divmod(int(flat[n_block - 1]), Mi)
+            rect = ((j0 + np.arange(j1 - j0 + 1))[:, None] * Mi + np.arange(i0, i1 + 1)).ravel()
+            if np.array_equal(flat[:n_block], rect):
+                self.block, self.m = (slice(j0, j1 + 1), slice(i0, i1 + 1)), n_block
+                self.block_shape = (j1 - j0 + 1, i1 - i0 + 1)
+        self.rest = flat[self.m :]
+
+    def __call__(self, b: np.ndarray) -> np.ndarray:
+        from scipy.fft import dctn, idctn
+
+        g, level, m = self.gauge, b[self.gauge], self.m
+        b[g] = 0.0
+        b[g] = -b.sum()
+        grid = self.grid
+        if self.block is not None:
+            grid[self.block] = b[:m].reshape(self.block_shape)
+        grid.reshape(-1)[self.rest] = b[m:]
+        xh = dctn(grid, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        np.divide(xh, self.lam, out=xh)
+        x = idctn(xh, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        y = np.empty_like(b)
+        if self.block is not None:
+            y[:m].reshape(self.block_shape)[...] = x[self.block]
+        y[m:] = x.reshape(-1)[self.rest]
+        y -= y[g] - level
+        return y
+
+
+def step_solver(d: Discretisation, system: PressureSystem):
+    """The PPE solve of a step, ``(solve, name)``: ``system.solver(d)``, or on the lattice for
+    Method 1 the same solve with its work arrays kept (``CosinePPE``), once it is checked to
+    give the same bits on a random right-hand side."""
+    solve, name = system.solver(d)
+    if name != "dct-transform" or system.method.gauge != "pin" or system.explicit:
+        return solve, name
+    from .lattice_solvers import NotDiagonal, TransformSolver
+
+    try:
+        ts = TransformSolver(system.A, d.ps.ij[: system.n_eq], "dct")
+        fast = CosinePPE(ts, system.gauge, min(d.nF, system.n_eq))
+    except NotDiagonal:
+        return solve, name
+    b = np.random.default_rng(3).standard_normal(system.n_eq)
+    b[system.gauge] = 0.0  # as the step gives it
+    return (fast, name) if np.array_equal(fast(b.copy()), solve(b)) else (solve, name)
 
 
 def closure(
@@ -77,7 +157,13 @@ def closure(
 
 
 def step(
-    ops: MarchOperators, solve, u: np.ndarray, pe: np.ndarray, dt: float, homogeneous: bool = False
+    ops: MarchOperators,
+    solve,
+    u: np.ndarray,
+    pe: np.ndarray,
+    dt: float,
+    homogeneous: bool = False,
+    out: np.ndarray | None = None,
 ):
     """One step [6]-[11] of the frozen scheme.
 
@@ -96,14 +182,24 @@ def step(
     homogeneous : bool
         Drop every term that does not depend on the state (walls, body force, the closure's
         affine part): the linear part of the affine step map (``stability.step_operator``).
+    out : ndarray (2 nF,), optional
+        Where to write the new velocities (not ``u``); a new array by default.
 
     Returns
     -------
     u_new, x, pe : ndarray
         Velocities at t + dt, the PPE unknowns and the (shifted) explicit pressures.
     """
-    us = u + dt * (ops.V @ u) if homogeneous else u + dt * (ops.V @ u + ops.forcing)  # [6]-[7]
-    rhs = (ops.D @ us if homogeneous else ops.D @ us + ops.div_wall) / dt  # [9] source
+    # in place, in the order of u + dt * (V u + f) and (D u* + div_wall) / dt: same bits
+    t = ops.V.matvec(u, out=ops._t)
+    if not homogeneous:
+        t[ops._f_at] += ops.forcing[ops._f_at]
+    np.multiply(t, dt, out=t)
+    us = np.add(u, t, out=ops._us)  # [6]-[7]
+    rhs = ops.D.matvec(us, out=ops._rhs)
+    if not homogeneous:
+        rhs[ops._w_at] += ops.div_wall[ops._w_at]
+    np.divide(rhs, dt, out=rhs)  # [9] source
     if ops.null is not None:
         from .incompatibility import project
 
@@ -122,10 +218,11 @@ def step(
     else:
         rhs[ops.gauge] = 0.0
         x = solve(rhs)
-    grad = ops.GT @ x  # [14]
+    grad = ops.GT.matvec(x, out=ops._grad)  # [14]
     if ops.explicit:
         grad += ops.G_exp @ pe
-    return us - dt * grad, x, pe  # [10]-[11]
+    np.multiply(grad, dt, out=grad)
+    return np.subtract(us, grad, out=out), x, pe  # [10]-[11]
 
 
 # the march stops (NumericalError) when max|u| exceeds this multiple of the largest velocity
@@ -171,7 +268,7 @@ def march(
     """
     t0 = time.perf_counter()
     ops = MarchOperators(d, system)
-    solve, solver_name = system.solver(d)
+    solve, solver_name = step_solver(d, system)
     t_fact = time.perf_counter() - t0
     dt, nF, n_eq = d.dt, d.nF, system.n_eq
     u = np.zeros(2 * nF) if u0 is None else u0.T.ravel().copy()
@@ -188,13 +285,21 @@ def march(
         0.0 if d.g is None else float(np.abs(d.g).max(initial=0.0)),
     )
     bound = GROWTH_LIMIT * (scale if scale > 0 else 1.0)
+    u_next, w = np.empty_like(u), np.empty_like(u)  # the other state buffer, |u_new - u|
+    # an upper bound of max|u| (max|u_new| <= max|u| + max|u_new - u|, with a margin for
+    # rounding): max|u_new| itself is computed only when the bound reaches the limit
+    umax_bound = float(np.max(np.abs(u), initial=0.0))
     while step_no < max_steps and t < t_end - 0.5 * dt:
         if ops.explicit:  # the method's explicit closure, from the pressures of time t
             pe = closure(ops, x, pe)
-        u_new, x, pe = step(ops, solve, u, pe, dt)
-        rate = float(np.max(np.abs(u_new - u))) / dt
-        umax = float(np.max(np.abs(u_new)))
-        if not (np.isfinite(rate) and umax <= bound):
+        u_new, x, pe = step(ops, solve, u, pe, dt, out=u_next)
+        dmax = float(np.abs(np.subtract(u_new, u, out=w), out=w).max())
+        rate = dmax / dt
+        umax_bound = (umax_bound + dmax) * (1.0 + 1e-12)
+        if umax_bound > bound and np.isfinite(rate):
+            umax_bound = float(np.max(np.abs(u_new, out=w)))  # exact
+        if not (np.isfinite(rate) and umax_bound <= bound):
+            umax = float(np.max(np.abs(u_new)))
             c = dt / d.ps.dx**2
             limit = stable_courant() if callable(stable_courant) else stable_courant
             lim = "unknown" if limit is None else f"{limit:.6g}"
@@ -203,7 +308,7 @@ def march(
                 f"{umax:.3g} > {bound:.3g}): C = {c:.6g}, predicted stable limit C <= {lim}; "
                 "the step operator grows, nothing was written"
             )
-        u = u_new
+        u, u_next = u_new, u
         step_no += 1
         t = step_no * dt
         while snaps and t >= snaps[0] - 0.5 * dt:
