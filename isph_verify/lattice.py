@@ -196,3 +196,68 @@ def periodic_lattice(n_side: int, rho0: float = 1.0) -> ParticleSet:
     return _assemble(
         I, J, kind, dx, N, 0, np.full(len(I), -1), np.zeros((len(I), 2)), (1.0, 1.0), rho0
     )
+
+
+def lattice_sites(x: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """``(ij, dx)`` when every position is exactly ``ij * dx`` (bit for bit) with integer
+    ``ij``, else None.
+
+    The spacing tried is the smallest nonzero |coordinate| (it is dx on every lattice of
+    ``lattice.py``: some site has i or j = +-1); a set that is not exactly such a lattice
+    (jittered, relaxed, shifted) fails the check and is None."""
+    if x.ndim != 2 or x.shape[1] != 2 or len(x) == 0:
+        return None
+    a = np.abs(x)
+    nonzero = a[a > 0.0]
+    if len(nonzero) == 0:
+        return None
+    dx = float(nonzero.min())
+    ij = np.rint(x / dx)
+    if not np.isfinite(dx) or not np.array_equal(ij * dx, x):
+        return None
+    return ij.astype(np.int64), dx
+
+
+def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0)):
+    """CSR pattern of the site pairs: row a holds every b with ij_b - ij_a among ``offsets``
+    (taken modulo ``cells[c]`` along a periodic axis c, 0: not periodic), columns sorted.
+
+    Index arithmetic in place of a tree search: a lookup table from lattice site to particle
+    (padded by the reach of the offsets, with -1 off the set or the periodic images along a
+    periodic axis) is read at site + offset for every particle and offset, and the rows are
+    sorted. Returns ``(indptr, indices)``, or None when it does not apply: two particles on
+    one site, a periodic axis the set does not fill (sites outside [0, cells) or a reach of
+    half a period or more, where images would repeat), or a set too sparse in its bounding
+    box for a table.
+    """
+    n = len(ij)
+    reach = np.abs(offsets).max(axis=0)
+    lo, ext = ij.min(axis=0), ij.max(axis=0) - ij.min(axis=0) + 1
+    for c in (0, 1):
+        if cells[c]:
+            if lo[c] < 0 or ij[:, c].max() >= cells[c] or 2 * reach[c] >= cells[c]:
+                return None
+            lo[c], ext[c] = 0, cells[c]
+    width, height = ext + 2 * reach
+    if width * height > 8 * n + 4096:
+        return None
+    table = np.full((ext[1], ext[0]), -1, dtype=np.int64)
+    table[ij[:, 1] - lo[1], ij[:, 0] - lo[0]] = np.arange(n)
+    if np.count_nonzero(table >= 0) != n:
+        return None
+    for axis, c in ((0, 1), (1, 0)):  # table axis 0 is j, axis 1 is i
+        pad = [(0, 0), (0, 0)]
+        pad[axis] = (reach[c], reach[c])
+        if cells[c]:
+            table = np.pad(table, pad, mode="wrap")
+        else:
+            table = np.pad(table, pad, mode="constant", constant_values=-1)
+    site = (ij[:, 1] - lo[1] + reach[1]) * width + (ij[:, 0] - lo[0] + reach[0])
+    shift = offsets[:, 1] * width + offsets[:, 0]
+    small = np.int32 if max(n, n * len(offsets)) < 2**31 - 1 else np.int64
+    cand = table.ravel().astype(small)[site[:, None] + np.sort(shift)[None, :]]
+    cand.sort(axis=1)  # off-set sites (-1) first, then increasing particle index
+    valid = cand >= 0
+    indptr = np.zeros(n + 1, dtype=small)
+    np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
+    return indptr, cand[valid]

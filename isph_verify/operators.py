@@ -55,15 +55,17 @@ class NeighbourList:
 
 
 def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> NeighbourList:
-    """Build the neighbour list with ``cKDTree.query_pairs`` (each unordered pair once).
+    """Build the neighbour list: all pairs closer than the support, in CSR order.
 
-    The pairs and their mirrors go into an int8 COO -> CSR conversion that only fixes the
-    sparsity pattern (O(nnz), scipy's compiled code); the pair geometry and kernel values are
-    then computed directly in CSR order from the coordinates (neighbours have nearby indices on
-    a lattice, so the gathers are cache-friendly). Mirrored pairs stay bitwise consistent:
-    fl(x_a - x_b) = -fl(x_b - x_a) exactly, so r, W and F of (a, b) and (b, a) are identical.
-    Pairs at exactly the support radius are dropped (W and dW/dr vanish there), which on a
-    lattice with h = dx keeps the operators at 9 points.
+    The sparsity pattern comes from lattice index arithmetic when the set is exactly a
+    lattice (``_lattice_pattern``; every frozen set before any jitter) and from
+    ``cKDTree.query_pairs`` otherwise (``_tree_pattern``); both give the same pattern, so the
+    pair geometry and kernel values, computed directly in CSR order from the coordinates
+    (neighbours have nearby indices on a lattice, so the gathers are cache-friendly), are the
+    same bits either way. Mirrored pairs stay bitwise consistent: fl(x_a - x_b) = -fl(x_b -
+    x_a) exactly, so r, W and F of (a, b) and (b, a) are identical. Pairs at exactly the
+    support radius are dropped (W and dW/dr vanish there), which on a lattice with h = dx
+    keeps the operators at 9 points.
 
     ``period`` (optional, (Lx, Ly) with 0 where not periodic) makes the set periodic: the tree
     gets ``boxsize`` and the pair vectors are minimum images, r_ab - L round(r_ab / L)
@@ -73,6 +75,38 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     x = np.ascontiguousarray(x, dtype=float)
     n = len(x)
     radius = kernel.radius(h) * (1.0 - 1e-9)
+    pattern = _lattice_pattern(x, radius, period)
+    indptr, indices = _tree_pattern(x, radius, period) if pattern is None else pattern
+    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
+    # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
+    x0, x1 = x[:, 0].copy(), x[:, 1].copy()
+    rx = x0[rows]
+    rx -= x0[indices]
+    ry = x1[rows]
+    ry -= x1[indices]
+    del x0, x1
+    if period is not None:
+        rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
+    r = np.hypot(rx, ry)
+    q = r / h
+    W = kernel.w(q)
+    W /= h**2
+    dw = kernel.dw(q)
+    den = np.multiply(r, h**3, out=q)  # q is not needed any more
+    F = np.zeros_like(r)
+    np.divide(dw, den, out=F, where=r > 0.0)
+    del q, dw, den
+    diag = np.flatnonzero(rows == indices)
+    return NeighbourList(
+        indptr=indptr, indices=indices, rows=rows, diag=diag, rx=rx, ry=ry, r=r, W=W, F=F, n=n, h=h
+    )
+
+
+def _tree_pattern(x, radius, period):
+    """(indptr, indices) of the pairs closer than ``radius`` from ``cKDTree.query_pairs``
+    (each unordered pair once), mirrored and with the self pairs, through an int8 COO -> CSR
+    conversion (O(nnz), scipy's compiled code, sorted columns)."""
+    n = len(x)
     tree = cKDTree(x) if period is None else cKDTree(x, boxsize=_boxsize(period))
     pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
     selfs = np.arange(n, dtype=np.int32)
@@ -80,22 +114,46 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     b = np.concatenate([pairs[:, 1], pairs[:, 0], selfs])
     del pairs
     pattern = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
-    del a, b
-    indptr, indices = pattern.indptr, pattern.indices
-    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
-    rx = x[rows, 0] - x[indices, 0]
-    ry = x[rows, 1] - x[indices, 1]
-    if period is not None:
-        rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
-    r = np.hypot(rx, ry)
-    q = r / h
-    W = kernel.w(q) / h**2
-    F = np.divide(kernel.dw(q), h**3 * r, out=np.zeros_like(r), where=r > 0.0)
-    del q
-    diag = np.flatnonzero(rows == indices)
-    return NeighbourList(
-        indptr=indptr, indices=indices, rows=rows, diag=diag, rx=rx, ry=ry, r=r, W=W, F=F, n=n, h=h
-    )
+    return pattern.indptr, pattern.indices
+
+
+# rounding of a float pair distance on a lattice, in units of eps * (largest |index| + reach):
+# far more than the few ulps of the coordinates and of the tree's distance arithmetic
+_ROUNDING = 16.0
+
+
+def _lattice_pattern(x, radius, period):
+    """The tree's pattern by index arithmetic when ``x`` is exactly a lattice, else None.
+
+    Positions ij dx (``lattice.lattice_sites``): the pair (a, b) is in the tree's list iff
+    |ij_a - ij_b| dx < radius up to the rounding of the float coordinates, so every lattice
+    offset inside the (shrunk) radius is a neighbour offset, decided in integers; an offset
+    within rounding of the radius (the tree's decision would be the rounding's) or a period
+    that is not a whole number of cells declines (the tree decides)."""
+    from .lattice import lattice_pattern, lattice_sites
+
+    sites = lattice_sites(x)
+    if sites is None:
+        return None
+    ij, dx = sites
+    reach = radius / dx
+    m = int(np.floor(reach)) + 1
+    di, dj = np.meshgrid(np.arange(-m, m + 1), np.arange(-m, m + 1), indexing="xy")
+    dist = np.hypot(di, dj).ravel()
+    eps = np.finfo(float).eps
+    if np.any(np.abs(dist - reach) <= _ROUNDING * eps * (np.abs(ij).max() + reach + 1.0)):
+        return None
+    inside = dist < reach
+    offsets = np.column_stack([di.ravel()[inside], dj.ravel()[inside]])
+    cells = [0, 0]
+    for c in (0, 1):
+        length = 0.0 if period is None else float(period[c])
+        if length:
+            k = round(length / dx)
+            if k < 1 or abs(k * dx - length) > _ROUNDING * eps * length:
+                return None
+            cells[c] = k
+    return lattice_pattern(ij, offsets, tuple(cells))
 
 
 def _boxsize(period):
