@@ -225,6 +225,32 @@ def lattice_kernel_sum(kernel, h_over_dx: float) -> float:
     return taylor_factors(kernel, h_over_dx).density_ratio
 
 
+def _lattice_nearest(nl, sel):
+    """Nearest-neighbour distances of the particles ``sel`` from the neighbour list of an
+    exact lattice (non-periodic), the tree's values bit for bit; else None.
+
+    An axis neighbour's distance is |x_a - x_b| exactly both here (hypot(d, 0) = |d|) and in
+    the tree (sqrt(fl(d^2)) = |d|); on a lattice the nearest neighbour is an axis neighbour
+    whenever the nearest off-axis one is clearly farther (checked per particle). None off
+    the lattice, for a periodic list (the tree of ``disorder_measure`` is not periodic) or
+    when a particle has no axis neighbour in its support closer than its off-axis ones."""
+    if not nl.on_lattice or nl.periodic:
+        return None
+    on_axis = nl.rx == 0.0
+    on_axis |= nl.ry == 0.0
+    starts = nl.indptr[:-1]
+    d = np.where(on_axis, np.inf, nl.r)
+    off = np.minimum.reduceat(d, starts)[sel]
+    np.copyto(d, nl.r)
+    d[~on_axis] = np.inf
+    d[nl.diag] = np.inf
+    axis = np.minimum.reduceat(d, starts)[sel]
+    del d, on_axis
+    if not (np.isfinite(axis).all() and (off > 1.1 * axis).all()):
+        return None
+    return axis
+
+
 def disorder_measure(x, kernel, h: float, dx: float, where=None, mass=None, nl=None) -> dict:
     """How far a set is from the lattice: one headline number and supporting statistics.
 
@@ -272,8 +298,11 @@ def disorder_measure(x, kernel, h: float, dx: float, where=None, mass=None, nl=N
     ksum = dx * dx * nl.row_sum(nl.W)
     lat = lattice_kernel_sum(k, h / dx)
     dev = ksum[sel] - lat
-    dist, _ = cKDTree(x).query(x[sel], k=2)
-    nn = dist[:, 1] / dx
+    nn = _lattice_nearest(nl, sel)
+    if nn is None:
+        dist, _ = cKDTree(x).query(x[sel], k=2)
+        nn = dist[:, 1]
+    nn = nn / dx
     out = {
         "headline": "kernel_sum_rms",
         "kernel_sum_rms": float(np.sqrt(np.mean(dev**2))),

@@ -40,10 +40,16 @@ class NeighbourList:
     F: np.ndarray  # (dW/dr) / r, 0 for self pairs
     n: int
     h: float
+    on_lattice: bool = False  # every position exactly on a lattice site (the pattern's path)
+    periodic: bool = False  # built with a period (pair vectors are minimum images)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def row_values(self, v: np.ndarray) -> np.ndarray:
+        """v_a for every pair (a, b) (``v[rows]``, by repetition: rows are sorted)."""
+        return np.repeat(v, np.diff(self.indptr))
 
     def row_sum(self, data: np.ndarray) -> np.ndarray:
         """sum_b data_ab for every a (rows are never empty: the self pair is always there)."""
@@ -98,7 +104,19 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     del q, dw, den
     diag = np.flatnonzero(rows == indices)
     return NeighbourList(
-        indptr=indptr, indices=indices, rows=rows, diag=diag, rx=rx, ry=ry, r=r, W=W, F=F, n=n, h=h
+        indptr=indptr,
+        indices=indices,
+        rows=rows,
+        diag=diag,
+        rx=rx,
+        ry=ry,
+        r=r,
+        W=W,
+        F=F,
+        n=n,
+        h=h,
+        on_lattice=pattern is not None,
+        periodic=period is not None,
     )
 
 
@@ -171,21 +189,40 @@ def minimum_image(d: np.ndarray, length: float) -> np.ndarray:
 
 def summation_density(nl: NeighbourList, mass: np.ndarray) -> np.ndarray:
     """Equation [13]: rho_a = sum_b m_b W(|r_a - r_b|, h), the self term included."""
-    return nl.row_sum(mass[nl.indices] * nl.W)
+    mw = mass[nl.indices]
+    mw *= nl.W
+    return nl.row_sum(mw)
+
+
+def _symmetric_gradient_data(nl, mass, rho):
+    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one array per component.
+
+    The factors common to both components (m_b F_ab, rho_b^2) are formed once; each
+    component's products are the same, in the same order, as written in [14]."""
+    mF = mass[nl.indices]
+    mF *= nl.F
+    rb2 = rho[nl.indices]
+    rb2 **= 2
+    rho2 = rho**2
+    out = []
+    for comp in (nl.rx, nl.ry):
+        g = mF * comp  # m_b grad_a W_ab (component); 0 on the diagonal slot
+        diag = nl.row_sum(g) / rho2
+        np.divide(g, rb2, out=g)
+        g[nl.diag] = diag
+        out.append(g)
+    return out
 
 
 def _symmetric_gradient(nl, mass, rho, row_scale=None):
-    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one matrix per component."""
-    b = nl.indices
-    out = []
-    for comp in (nl.rx, nl.ry):
-        g = mass[b] * nl.F * comp  # m_b grad_a W_ab (component); 0 on the diagonal slot
-        data = g / rho[b] ** 2
-        data[nl.diag] = nl.row_sum(g) / rho**2
-        if row_scale is not None:
-            data *= row_scale[nl.rows]
-        out.append(nl.matrix(data))
-    return tuple(out)
+    """Matrices of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab (``row_scale``:
+    times row_scale_a), one per component."""
+    data = _symmetric_gradient_data(nl, mass, rho)
+    if row_scale is not None:
+        scale = nl.row_values(row_scale)
+        for d in data:
+            d *= scale
+    return tuple(nl.matrix(d) for d in data)
 
 
 def pressure_gradient(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
@@ -209,23 +246,48 @@ def velocity_divergence(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
     return _symmetric_gradient(nl, mass, rho, row_scale=rho)
 
 
+def gradient_and_divergence(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
+    """``pressure_gradient`` and ``velocity_divergence`` at once, ``(Gx, Gy, Dx, Dy)``: the
+    divergence's data are the gradient's times rho_a, so the sums are formed once (the same
+    bits as the two calls)."""
+    G = _symmetric_gradient_data(nl, mass, rho)
+    scale = nl.row_values(rho)
+    D = [g * scale for g in G]
+    return tuple(nl.matrix(d) for d in G + D)
+
+
 def _pair_laplacian(nl: NeighbourList, coef: np.ndarray) -> sp.csr_matrix:
     """sum_b coef_ab (A_a - A_b) as a matrix: off-diagonal -coef, diagonal the row sum.
 
-    ``coef`` must be 0 on the diagonal slots."""
-    data = -coef
-    data[nl.diag] = nl.row_sum(coef)
+    ``coef`` must be 0 on the diagonal slots; it is overwritten (it becomes the data)."""
+    diag = nl.row_sum(coef)
+    data = np.negative(coef, out=coef)
+    data[nl.diag] = diag
     return nl.matrix(data)
 
 
-def _r2_over_r2_eta2(nl: NeighbourList, eta: float) -> np.ndarray:
-    """r^2 / (r^2 + eta^2), taken as 0 on the self pairs (where F = 0 anyway)."""
+def _times_r2_over_r2_eta2(nl: NeighbourList, coef: np.ndarray, eta: float) -> np.ndarray:
+    """coef * r^2 / (r^2 + eta^2) in place, the ratio taken as 0 on the self pairs (where
+    F = 0 anyway)."""
     r2 = nl.r**2
+    pos = r2 > 0.0
     if eta == 0.0:
-        return np.where(r2 > 0.0, 1.0, 0.0)
-    # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs would be
-    # 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
-    return np.divide(r2, r2 + eta**2, out=np.zeros_like(r2), where=r2 > 0.0)
+        ratio = np.where(pos, 1.0, 0.0)
+    else:
+        # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs
+        # would be 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
+        den = r2 + eta**2
+        ratio = np.divide(r2, den, out=np.zeros_like(r2), where=pos)
+    coef *= ratio
+    return coef
+
+
+def _pair_density_factor(nl: NeighbourList, rho: np.ndarray) -> np.ndarray:
+    """(rho_a + rho_b)^2 per pair."""
+    s = nl.row_values(rho)
+    s += rho[nl.indices]
+    s **= 2
+    return s
 
 
 def ppe_laplacian(
@@ -238,9 +300,11 @@ def ppe_laplacian(
     Rows annihilate constants exactly; with equal masses and constant density L is symmetric
     negative semi-definite. ``eta`` is the regularisation length (Shao & Lo use 0.1 h).
     """
-    a, b = nl.rows, nl.indices
-    coef = mass[b] * 8.0 / (rho[a] + rho[b]) ** 2 * nl.F * _r2_over_r2_eta2(nl, eta)
-    return _pair_laplacian(nl, coef)
+    coef = mass[nl.indices]  # the products in the order written, in place
+    coef *= 8.0
+    coef /= _pair_density_factor(nl, rho)
+    coef *= nl.F
+    return _pair_laplacian(nl, _times_r2_over_r2_eta2(nl, coef, eta))
 
 
 def viscous_laplacian(
@@ -253,13 +317,17 @@ def viscous_laplacian(
 
     with mu = rho nu. For constant density V = nu rho L, so [16] and [17] share one Taylor factor.
     """
-    a, b = nl.rows, nl.indices
     nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
     mu = rho * nu
-    coef = (
-        mass[b] * 4.0 * (mu[a] + mu[b]) / (rho[a] + rho[b]) ** 2 * nl.F * _r2_over_r2_eta2(nl, eta)
-    )
-    return _pair_laplacian(nl, coef)
+    coef = mass[nl.indices]  # the products in the order written, in place
+    coef *= 4.0
+    mu_sum = nl.row_values(mu)
+    mu_sum += mu[nl.indices]
+    coef *= mu_sum
+    del mu_sum
+    coef /= _pair_density_factor(nl, rho)
+    coef *= nl.F
+    return _pair_laplacian(nl, _times_r2_over_r2_eta2(nl, coef, eta))
 
 
 def shepard_interpolation(

@@ -71,21 +71,18 @@ class Discretisation:
     def nE(self) -> int:
         return self.nF + self.nW
 
-    @cached_property
-    def _columns(self) -> dict:
-        """Fluid and boundary column blocks of V, Dx, Dy, split once (a column slice of a CSR
-        matrix copies it: measured 5 s over 15 calls at N = 1000)."""
-        nF = self.nF
-        return {
-            name: (M[:, :nF], M[:, nF:])
-            for name, M in (("V", self.V), ("Dx", self.Dx), ("Dy", self.Dy))
-        }
+    def _blocks(self, name: str) -> tuple:
+        """Fluid and boundary column blocks of V, Dx or Dy, split once per matrix and only
+        when asked (the Schur path never needs V's fluid block)."""
+        cache = self.__dict__.setdefault("_split", {})
+        if name not in cache:
+            cache[name] = split_columns(getattr(self, name), self.nF)
+        return cache[name]
 
     @cached_property
     def VFF(self) -> sp.csr_matrix:
         """The viscous block acting on the fluid velocities (closure included)."""
-        F, B = self._columns["V"]
-        return F if self.Q is None else (F + B @ self.Q).tocsr()
+        return self._fluid_block("V")
 
     @cached_property
     def DxF(self) -> sp.csr_matrix:
@@ -97,8 +94,10 @@ class Discretisation:
         return self._fluid_block("Dy")
 
     def _fluid_block(self, name):
-        F, B = self._columns[name]
-        return F if self.Q is None else (F + B @ self.Q).tocsr()
+        if self.Q is None:
+            return self._blocks(name)[0]
+        F, B = self._blocks(name)
+        return (F + B @ self.Q).tocsr()
 
     def predictor(self, u_f: np.ndarray) -> np.ndarray:
         """Equations [6]-[7]: u* = u + dt (nu lap u + g) on fluid particles (walls keep u_b)."""
@@ -107,7 +106,7 @@ class Discretisation:
     @property
     def v_wall(self) -> np.ndarray:
         """Contribution of the prescribed wall/dummy velocities to (nu lap u) on fluid rows."""
-        return self._columns["V"][1] @ self.u_b
+        return self._blocks("V")[1] @ self.u_b
 
     @property
     def forcing(self) -> np.ndarray:
@@ -122,7 +121,8 @@ class Discretisation:
     @property
     def div_wall(self) -> np.ndarray:
         """Contribution of the prescribed wall/dummy velocities to [15] on equation rows."""
-        return self._columns["Dx"][1] @ self.u_b[:, 0] + self._columns["Dy"][1] @ self.u_b[:, 1]
+        Bx, By = self._blocks("Dx")[1], self._blocks("Dy")[1]
+        return Bx @ self.u_b[:, 0] + By @ self.u_b[:, 1]
 
     def boundary_velocity(self, u_f: np.ndarray) -> np.ndarray:
         """(nB, 2) velocities of the wall and dummy particles for fluid velocities ``u_f``."""
@@ -163,12 +163,19 @@ def build(scene) -> Discretisation:
     rho[dm] = rho[ps.wall_of[dm]]
     nF, nW = len(ps.fluid), len(ps.wall)
     nE = nF + nW
-    V = ops.viscous_laplacian(nl, ps.mass, rho, 1.0, eta)[:nF]
-    Gx, Gy = ops.pressure_gradient(nl, ps.mass, rho)
-    Gy_wall = Gy[nF:nE]
-    Gx, Gy = Gx[:nF], Gy[:nF]
-    Dx, Dy = (d[:nE] for d in ops.velocity_divergence(nl, ps.mass, rho))
-    L = ops.ppe_laplacian(nl, ps.mass, rho, eta)[:nE]
+    # row blocks are views of the full matrices (fluid, fluid + wall, wall rows: contiguous)
+    V = row_block(ops.viscous_laplacian(nl, ps.mass, rho, 1.0, eta), 0, nF)
+    if ops.pressure_gradient is op.pressure_gradient and ops.velocity_divergence is (
+        op.velocity_divergence
+    ):
+        Gx, Gy, Dx, Dy = op.gradient_and_divergence(nl, ps.mass, rho)  # [15] = diag(rho) [14]
+    else:
+        Gx, Gy = ops.pressure_gradient(nl, ps.mass, rho)
+        Dx, Dy = ops.velocity_divergence(nl, ps.mass, rho)
+    Gy_wall = row_block(Gy, nF, nE)
+    Gx, Gy = row_block(Gx, 0, nF), row_block(Gy, 0, nF)
+    Dx, Dy = row_block(Dx, 0, nE), row_block(Dy, 0, nE)
+    L = row_block(ops.ppe_laplacian(nl, ps.mass, rho, eta), 0, nE)
     u_b, Q = WALL_VELOCITIES.get(scene.wall_velocity)(ps, kind.wall_velocity(scene, ps))
     g = kind.body_force(scene, ps.x[:nF])
     return Discretisation(
@@ -198,6 +205,46 @@ def build(scene) -> Discretisation:
 
 
 RELAX_ITERATIONS = 50  # shifting passes of a "relaxed" set (disorder.relax: settled by then)
+
+
+def row_block(M: sp.csr_matrix, start: int, stop: int) -> sp.csr_matrix:
+    """Rows [start, stop) of a CSR matrix as a view of its data and indices (no copy: a row
+    slice of scipy copies them, 1.5 s over the blocks at N = 1000). The block shares the
+    arrays of ``M``: the operators are never modified in place."""
+    M = M.tocsr()
+    if start == 0 and stop == M.shape[0]:
+        return M
+    i0, i1 = int(M.indptr[start]), int(M.indptr[stop])
+    indptr = M.indptr[start : stop + 1]
+    if i0:
+        indptr = indptr - i0
+    return sp.csr_matrix(
+        (M.data[i0:i1], M.indices[i0:i1], indptr), shape=(stop - start, M.shape[1]), copy=False
+    )
+
+
+def split_columns(M: sp.csr_matrix, k: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """``(M[:, :k], M[:, k:])`` of a CSR matrix: the same matrices as scipy's column slices
+    (entries in the same order), from one mask over the stored entries. Only the few rows
+    beside the walls have boundary columns, so the boundary block is gathered from its
+    positions and the fluid block is ``M`` itself when there are none."""
+    M = M.tocsr()
+    n_rows, n_cols = M.shape
+    boundary = np.flatnonzero(M.indices >= k)
+    rows = np.searchsorted(M.indptr, boundary, side="right") - 1
+    counts = np.bincount(rows, minlength=n_rows)
+    before = np.zeros(n_rows + 1, dtype=M.indptr.dtype)
+    np.cumsum(counts, out=before[1:])
+    B = sp.csr_matrix(
+        (M.data[boundary], M.indices[boundary] - k, before), shape=(n_rows, n_cols - k)
+    )
+    if len(boundary) == 0:
+        F = sp.csr_matrix((M.data, M.indices, M.indptr), shape=(n_rows, k))
+    else:
+        keep = np.ones(len(M.indices), dtype=bool)
+        keep[boundary] = False
+        F = sp.csr_matrix((M.data[keep], M.indices[keep], M.indptr - before), shape=(n_rows, k))
+    return F, B
 
 
 def disordered(ps: ParticleSet, scene, kernel: Kernel, h: float) -> ParticleSet:
