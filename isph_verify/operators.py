@@ -47,10 +47,6 @@ class NeighbourList:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
-    def row_values(self, v: np.ndarray) -> np.ndarray:
-        """v_a for every pair (a, b) (``v[rows]``, by repetition: rows are sorted)."""
-        return np.repeat(v, np.diff(self.indptr))
-
     def row_sum(self, data: np.ndarray) -> np.ndarray:
         """sum_b data_ab for every a (rows are never empty: the self pair is always there)."""
         return np.add.reduceat(data, self.indptr[:-1])
@@ -84,24 +80,29 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     pattern = _lattice_pattern(x, radius, period)
     indptr, indices = _tree_pattern(x, radius, period) if pattern is None else pattern
     rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
-    # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
+    # Contiguous coordinate columns (gathers from them are twice as fast as from x[:, c]) and
+    # one scratch array for every temporary: a fresh 9 x 10^6-element array costs more in
+    # page faults than the arithmetic on it (N = 1000).
     x0, x1 = x[:, 0].copy(), x[:, 1].copy()
-    rx = x0[rows]
-    rx -= x0[indices]
-    ry = x1[rows]
-    ry -= x1[indices]
+    work = np.take(x0, indices)
+    rx = np.take(x0, rows)
+    rx -= work
+    np.take(x1, indices, out=work)
+    ry = np.take(x1, rows)
+    ry -= work
     del x0, x1
     if period is not None:
         rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
     r = np.hypot(rx, ry)
-    q = r / h
-    W = kernel.w(q)
+    q = np.divide(r, h, out=work)
+    W = _own(kernel.w(q), q)
     W /= h**2
-    dw = kernel.dw(q)
-    den = np.multiply(r, h**3, out=q)  # q is not needed any more
-    F = np.zeros_like(r)
-    np.divide(dw, den, out=F, where=r > 0.0)
-    del q, dw, den
+    F = _own(kernel.dw(q), q)  # (dW/dr) / r from here on, in place
+    den = np.multiply(r, h**3, out=work)  # q is not needed any more
+    pos = r > 0.0
+    np.divide(F, den, out=F, where=pos)
+    np.copyto(F, 0.0, where=~pos)  # self pairs (and coincident points): 0, not 0/0
+    del work, q, den, pos
     diag = np.flatnonzero(rows == indices)
     return NeighbourList(
         indptr=indptr,
@@ -118,6 +119,14 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
         on_lattice=pattern is not None,
         periodic=period is not None,
     )
+
+
+def _own(values, work) -> np.ndarray:
+    """A kernel's output as a float array of its own (safe to update in place)."""
+    values = np.asarray(values, dtype=float)
+    if not values.flags.writeable or np.may_share_memory(values, work):
+        values = values.copy()
+    return values
 
 
 def _tree_pattern(x, radius, period):
@@ -189,19 +198,20 @@ def minimum_image(d: np.ndarray, length: float) -> np.ndarray:
 
 def summation_density(nl: NeighbourList, mass: np.ndarray) -> np.ndarray:
     """Equation [13]: rho_a = sum_b m_b W(|r_a - r_b|, h), the self term included."""
-    mw = mass[nl.indices]
+    mw = np.take(mass, nl.indices)
     mw *= nl.W
     return nl.row_sum(mw)
 
 
-def _symmetric_gradient_data(nl, mass, rho):
-    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one array per component.
+def _symmetric_gradient_data(nl, mass, rho, row_scale=None):
+    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one array per component
+    and row_scale_a per pair (None without ``row_scale``), the divergence's factor.
 
     The factors common to both components (m_b F_ab, rho_b^2) are formed once; each
     component's products are the same, in the same order, as written in [14]."""
-    mF = mass[nl.indices]
+    mF = np.take(mass, nl.indices)
     mF *= nl.F
-    rb2 = rho[nl.indices]
+    rb2 = np.take(rho, nl.indices)
     rb2 **= 2
     rho2 = rho**2
     out = []
@@ -211,15 +221,17 @@ def _symmetric_gradient_data(nl, mass, rho):
         np.divide(g, rb2, out=g)
         g[nl.diag] = diag
         out.append(g)
-    return out
+    if row_scale is None:
+        return out, None
+    del rb2
+    return out, np.take(row_scale, nl.rows, out=mF)  # the scratch is free again
 
 
 def _symmetric_gradient(nl, mass, rho, row_scale=None):
     """Matrices of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab (``row_scale``:
     times row_scale_a), one per component."""
-    data = _symmetric_gradient_data(nl, mass, rho)
-    if row_scale is not None:
-        scale = nl.row_values(row_scale)
+    data, scale = _symmetric_gradient_data(nl, mass, rho, row_scale)
+    if scale is not None:
         for d in data:
             d *= scale
     return tuple(nl.matrix(d) for d in data)
@@ -250,10 +262,8 @@ def gradient_and_divergence(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray
     """``pressure_gradient`` and ``velocity_divergence`` at once, ``(Gx, Gy, Dx, Dy)``: the
     divergence's data are the gradient's times rho_a, so the sums are formed once (the same
     bits as the two calls)."""
-    G = _symmetric_gradient_data(nl, mass, rho)
-    scale = nl.row_values(rho)
-    D = [g * scale for g in G]
-    return tuple(nl.matrix(d) for d in G + D)
+    G, scale = _symmetric_gradient_data(nl, mass, rho, row_scale=rho)
+    return tuple(nl.matrix(d) for d in G + [g * scale for g in G])
 
 
 def _pair_laplacian(nl: NeighbourList, coef: np.ndarray) -> sp.csr_matrix:
@@ -266,28 +276,51 @@ def _pair_laplacian(nl: NeighbourList, coef: np.ndarray) -> sp.csr_matrix:
     return nl.matrix(data)
 
 
-def _times_r2_over_r2_eta2(nl: NeighbourList, coef: np.ndarray, eta: float) -> np.ndarray:
-    """coef * r^2 / (r^2 + eta^2) in place, the ratio taken as 0 on the self pairs (where
-    F = 0 anyway)."""
-    r2 = nl.r**2
-    pos = r2 > 0.0
-    if eta == 0.0:
-        ratio = np.where(pos, 1.0, 0.0)
-    else:
-        # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs
-        # would be 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
-        den = r2 + eta**2
-        ratio = np.divide(r2, den, out=np.zeros_like(r2), where=pos)
-    coef *= ratio
+class _PairFactors:
+    """The pair factors that [16] and [17] share, each formed once: (rho_a + rho_b)^2 and
+    r^2 / (r^2 + eta^2) (0 on the self pairs, where F = 0 anyway), with one scratch array
+    (a fresh 9 x 10^6-element array costs more in page faults than the arithmetic on it)."""
+
+    def __init__(self, nl: NeighbourList, rho: np.ndarray, eta: float):
+        self.work = np.take(rho, nl.indices)
+        self.density = np.take(rho, nl.rows)
+        self.density += self.work
+        self.density **= 2
+        r2 = np.square(nl.r)
+        pos = r2 > 0.0
+        if eta == 0.0:
+            np.copyto(r2, pos)  # np.where(pos, 1.0, 0.0)
+        else:
+            # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs
+            # would be 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
+            den = np.add(r2, eta**2, out=self.work)
+            np.divide(r2, den, out=r2, where=pos)
+            np.copyto(r2, 0.0, where=~pos)
+        self.ratio = r2
+
+
+def _ppe_coef(nl, mass, f: _PairFactors):
+    coef = np.take(mass, nl.indices)  # the products of [16] in the order written, in place
+    coef *= 8.0
+    coef /= f.density
+    coef *= nl.F
+    coef *= f.ratio
     return coef
 
 
-def _pair_density_factor(nl: NeighbourList, rho: np.ndarray) -> np.ndarray:
-    """(rho_a + rho_b)^2 per pair."""
-    s = nl.row_values(rho)
-    s += rho[nl.indices]
-    s **= 2
-    return s
+def _viscous_coef(nl, mass, rho, nu, f: _PairFactors):
+    nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
+    mu = rho * nu
+    coef = np.take(mass, nl.indices)  # the products of [17] in the order written, in place
+    coef *= 4.0
+    mu_sum = np.take(mu, nl.rows)
+    mu_sum += np.take(mu, nl.indices, out=f.work)
+    coef *= mu_sum
+    del mu_sum
+    coef /= f.density
+    coef *= nl.F
+    coef *= f.ratio
+    return coef
 
 
 def ppe_laplacian(
@@ -300,11 +333,7 @@ def ppe_laplacian(
     Rows annihilate constants exactly; with equal masses and constant density L is symmetric
     negative semi-definite. ``eta`` is the regularisation length (Shao & Lo use 0.1 h).
     """
-    coef = mass[nl.indices]  # the products in the order written, in place
-    coef *= 8.0
-    coef /= _pair_density_factor(nl, rho)
-    coef *= nl.F
-    return _pair_laplacian(nl, _times_r2_over_r2_eta2(nl, coef, eta))
+    return _pair_laplacian(nl, _ppe_coef(nl, mass, _PairFactors(nl, rho, eta)))
 
 
 def viscous_laplacian(
@@ -317,17 +346,15 @@ def viscous_laplacian(
 
     with mu = rho nu. For constant density V = nu rho L, so [16] and [17] share one Taylor factor.
     """
-    nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
-    mu = rho * nu
-    coef = mass[nl.indices]  # the products in the order written, in place
-    coef *= 4.0
-    mu_sum = nl.row_values(mu)
-    mu_sum += mu[nl.indices]
-    coef *= mu_sum
-    del mu_sum
-    coef /= _pair_density_factor(nl, rho)
-    coef *= nl.F
-    return _pair_laplacian(nl, _times_r2_over_r2_eta2(nl, coef, eta))
+    return _pair_laplacian(nl, _viscous_coef(nl, mass, rho, nu, _PairFactors(nl, rho, eta)))
+
+
+def ppe_and_viscous(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray, nu, eta: float = 0.0):
+    """``ppe_laplacian`` and ``viscous_laplacian`` at once, ``(L, V)``, with their common pair
+    factors formed once (the same bits as the two calls)."""
+    f = _PairFactors(nl, rho, eta)
+    L = _pair_laplacian(nl, _ppe_coef(nl, mass, f))
+    return L, _pair_laplacian(nl, _viscous_coef(nl, mass, rho, nu, f))
 
 
 def shepard_interpolation(

@@ -164,7 +164,14 @@ def build(scene) -> Discretisation:
     nF, nW = len(ps.fluid), len(ps.wall)
     nE = nF + nW
     # row blocks are views of the full matrices (fluid, fluid + wall, wall rows: contiguous)
-    V = row_block(ops.viscous_laplacian(nl, ps.mass, rho, 1.0, eta), 0, nF)
+    if ops.ppe_laplacian is op.ppe_laplacian and ops.viscous_laplacian is op.viscous_laplacian:
+        L, V = op.ppe_and_viscous(nl, ps.mass, rho, 1.0, eta)  # shared pair factors, once
+    else:
+        L, V = (
+            ops.ppe_laplacian(nl, ps.mass, rho, eta),
+            ops.viscous_laplacian(nl, ps.mass, rho, 1.0, eta),
+        )
+    V, L = row_block(V, 0, nF), row_block(L, 0, nE)
     if ops.pressure_gradient is op.pressure_gradient and ops.velocity_divergence is (
         op.velocity_divergence
     ):
@@ -175,7 +182,6 @@ def build(scene) -> Discretisation:
     Gy_wall = row_block(Gy, nF, nE)
     Gx, Gy = row_block(Gx, 0, nF), row_block(Gy, 0, nF)
     Dx, Dy = row_block(Dx, 0, nE), row_block(Dy, 0, nE)
-    L = row_block(ops.ppe_laplacian(nl, ps.mass, rho, eta), 0, nE)
     u_b, Q = WALL_VELOCITIES.get(scene.wall_velocity)(ps, kind.wall_velocity(scene, ps))
     g = kind.body_force(scene, ps.x[:nF])
     return Discretisation(
