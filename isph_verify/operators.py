@@ -47,6 +47,11 @@ class NeighbourList:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
+    def row_values(self, v: np.ndarray) -> np.ndarray:
+        """v_a for every pair (a, b): ``v[rows]``, by repetition (rows are sorted; faster than
+        the gather)."""
+        return np.repeat(v, np.diff(self.indptr))
+
     def row_sum(self, data: np.ndarray) -> np.ndarray:
         """sum_b data_ab for every a (rows are never empty: the self pair is always there)."""
         return np.add.reduceat(data, self.indptr[:-1])
@@ -80,29 +85,25 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     pattern = _lattice_pattern(x, radius, period)
     indptr, indices = _tree_pattern(x, radius, period) if pattern is None else pattern
     rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
-    # Contiguous coordinate columns (gathers from them are twice as fast as from x[:, c]) and
-    # one scratch array for every temporary: a fresh 9 x 10^6-element array costs more in
-    # page faults than the arithmetic on it (N = 1000).
+    # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
     x0, x1 = x[:, 0].copy(), x[:, 1].copy()
-    work = np.take(x0, indices)
-    rx = np.take(x0, rows)
-    rx -= work
-    np.take(x1, indices, out=work)
-    ry = np.take(x1, rows)
-    ry -= work
+    rx = x0[rows]
+    rx -= x0[indices]
+    ry = x1[rows]
+    ry -= x1[indices]
     del x0, x1
     if period is not None:
         rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
     r = np.hypot(rx, ry)
-    q = np.divide(r, h, out=work)
+    q = r / h
     W = _own(kernel.w(q), q)
     W /= h**2
     F = _own(kernel.dw(q), q)  # (dW/dr) / r from here on, in place
-    den = np.multiply(r, h**3, out=work)  # q is not needed any more
+    den = np.multiply(r, h**3, out=q)  # q is not needed any more
     pos = r > 0.0
     np.divide(F, den, out=F, where=pos)
     np.copyto(F, 0.0, where=~pos)  # self pairs (and coincident points): 0, not 0/0
-    del work, q, den, pos
+    del q, den, pos
     diag = np.flatnonzero(rows == indices)
     return NeighbourList(
         indptr=indptr,
@@ -198,7 +199,7 @@ def minimum_image(d: np.ndarray, length: float) -> np.ndarray:
 
 def summation_density(nl: NeighbourList, mass: np.ndarray) -> np.ndarray:
     """Equation [13]: rho_a = sum_b m_b W(|r_a - r_b|, h), the self term included."""
-    mw = np.take(mass, nl.indices)
+    mw = mass[nl.indices]
     mw *= nl.W
     return nl.row_sum(mw)
 
@@ -209,9 +210,9 @@ def _symmetric_gradient_data(nl, mass, rho, row_scale=None):
 
     The factors common to both components (m_b F_ab, rho_b^2) are formed once; each
     component's products are the same, in the same order, as written in [14]."""
-    mF = np.take(mass, nl.indices)
+    mF = mass[nl.indices]
     mF *= nl.F
-    rb2 = np.take(rho, nl.indices)
+    rb2 = rho[nl.indices]
     rb2 **= 2
     rho2 = rho**2
     out = []
@@ -221,10 +222,8 @@ def _symmetric_gradient_data(nl, mass, rho, row_scale=None):
         np.divide(g, rb2, out=g)
         g[nl.diag] = diag
         out.append(g)
-    if row_scale is None:
-        return out, None
-    del rb2
-    return out, np.take(row_scale, nl.rows, out=mF)  # the scratch is free again
+    del mF, rb2
+    return out, None if row_scale is None else nl.row_values(row_scale)
 
 
 def _symmetric_gradient(nl, mass, rho, row_scale=None):
@@ -278,13 +277,11 @@ def _pair_laplacian(nl: NeighbourList, coef: np.ndarray) -> sp.csr_matrix:
 
 class _PairFactors:
     """The pair factors that [16] and [17] share, each formed once: (rho_a + rho_b)^2 and
-    r^2 / (r^2 + eta^2) (0 on the self pairs, where F = 0 anyway), with one scratch array
-    (a fresh 9 x 10^6-element array costs more in page faults than the arithmetic on it)."""
+    r^2 / (r^2 + eta^2) (0 on the self pairs, where F = 0 anyway)."""
 
     def __init__(self, nl: NeighbourList, rho: np.ndarray, eta: float):
-        self.work = np.take(rho, nl.indices)
-        self.density = np.take(rho, nl.rows)
-        self.density += self.work
+        self.density = nl.row_values(rho)
+        self.density += rho[nl.indices]
         self.density **= 2
         r2 = np.square(nl.r)
         pos = r2 > 0.0
@@ -293,14 +290,14 @@ class _PairFactors:
         else:
             # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs
             # would be 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
-            den = np.add(r2, eta**2, out=self.work)
+            den = r2 + eta**2
             np.divide(r2, den, out=r2, where=pos)
             np.copyto(r2, 0.0, where=~pos)
         self.ratio = r2
 
 
 def _ppe_coef(nl, mass, f: _PairFactors):
-    coef = np.take(mass, nl.indices)  # the products of [16] in the order written, in place
+    coef = mass[nl.indices]  # the products of [16] in the order written, in place
     coef *= 8.0
     coef /= f.density
     coef *= nl.F
@@ -311,10 +308,10 @@ def _ppe_coef(nl, mass, f: _PairFactors):
 def _viscous_coef(nl, mass, rho, nu, f: _PairFactors):
     nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
     mu = rho * nu
-    coef = np.take(mass, nl.indices)  # the products of [17] in the order written, in place
+    coef = mass[nl.indices]  # the products of [17] in the order written, in place
     coef *= 4.0
-    mu_sum = np.take(mu, nl.rows)
-    mu_sum += np.take(mu, nl.indices, out=f.work)
+    mu_sum = nl.row_values(mu)
+    mu_sum += mu[nl.indices]
     coef *= mu_sum
     del mu_sum
     coef /= f.density
