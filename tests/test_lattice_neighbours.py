@@ -197,6 +197,19 @@ def test_gradient_and_divergence_is_the_two_builders():
         assert _same_bits(a.data, b.data) and _same_bits(a.indices, b.indices)
 
 
+@pytest.mark.parametrize("eta_over_h", [0.0, 0.1])
+def test_ppe_and_viscous_is_the_two_builders(eta_over_h):
+    ps = cavity_lattice(9, 2)
+    k = get_kernel("cubic")
+    h = 1.2 * ps.dx
+    nl = op.neighbour_list(ps.x, k, h)
+    rho = op.summation_density(nl, ps.mass) * (1.0 + 0.01 * np.cos(np.arange(ps.n)))
+    nu = np.linspace(1.0, 2.0, ps.n)
+    L, V = op.ppe_and_viscous(nl, ps.mass, rho, nu, eta_over_h * h)
+    assert _same_bits(L.data, op.ppe_laplacian(nl, ps.mass, rho, eta_over_h * h).data)
+    assert _same_bits(V.data, op.viscous_laplacian(nl, ps.mass, rho, nu, eta_over_h * h).data)
+
+
 @pytest.mark.parametrize("hr", [1.0, 1.5])
 def test_lattice_nearest_neighbours_are_the_trees(hr):
     k = get_kernel("cubic")
