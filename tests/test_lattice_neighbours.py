@@ -177,6 +177,14 @@ def test_column_split_and_row_blocks_are_scipys_slices():
             assert mine.shape == ref.shape
             for f in ("data", "indices", "indptr"):
                 assert np.array_equal(getattr(mine, f), getattr(ref, f)), f
+    # a second matrix on the same index arrays reuses the split and shares its index arrays
+    M2 = sp.csr_matrix((rng.uniform(size=M.nnz), M.indices, M.indptr), shape=M.shape)
+    plans: dict = {}
+    (F1, _), (F2, B2) = split_columns(M, 25, plans), split_columns(M2, 25, plans)
+    assert len(plans) == 1 and np.shares_memory(F1.indices, F2.indices)
+    for mine, ref in ((F2, M2[:, :25]), (B2, M2[:, 25:])):
+        for f in ("data", "indices", "indptr"):
+            assert np.array_equal(getattr(mine, f), getattr(ref, f)), f
     for start, stop in ((0, 60), (0, 17), (0, 43), (17, 43), (43, 60)):
         R = row_block(M, start, stop)
         assert R.shape == (stop - start, 80)

@@ -74,9 +74,9 @@ class Discretisation:
     def _blocks(self, name: str) -> tuple:
         """Fluid and boundary column blocks of V, Dx or Dy, split once per matrix and only
         when asked (the Schur path never needs V's fluid block)."""
-        cache = self.__dict__.setdefault("_split", {})
+        cache = self.__dict__.setdefault("_split", {"plans": {}})
         if name not in cache:
-            cache[name] = split_columns(getattr(self, name), self.nF)
+            cache[name] = split_columns(getattr(self, name), self.nF, cache["plans"])
         return cache[name]
 
     @cached_property
@@ -229,27 +229,42 @@ def row_block(M: sp.csr_matrix, start: int, stop: int) -> sp.csr_matrix:
     )
 
 
-def split_columns(M: sp.csr_matrix, k: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+def split_columns(M: sp.csr_matrix, k: int, plans: dict | None = None) -> tuple:
     """``(M[:, :k], M[:, k:])`` of a CSR matrix: the same matrices as scipy's column slices
     (entries in the same order), from one mask over the stored entries. Only the few rows
     beside the walls have boundary columns, so the boundary block is gathered from its
-    positions and the fluid block is ``M`` itself when there are none."""
+    positions and the fluid block is ``M`` itself when there are none.
+
+    ``plans`` (a dict, filled here) keeps the split of each sparsity pattern met: a matrix
+    on the same index arrays (Dx and Dy) reuses it, and its blocks share the index arrays."""
     M = M.tocsr()
     n_rows, n_cols = M.shape
-    boundary = np.flatnonzero(M.indices >= k)
-    rows = np.searchsorted(M.indptr, boundary, side="right") - 1
-    counts = np.bincount(rows, minlength=n_rows)
-    before = np.zeros(n_rows + 1, dtype=M.indptr.dtype)
-    np.cumsum(counts, out=before[1:])
-    B = sp.csr_matrix(
-        (M.data[boundary], M.indices[boundary] - k, before), shape=(n_rows, n_cols - k)
+    key = (k, M.shape) + tuple(
+        (a.__array_interface__["data"][0], len(a)) for a in (M.indices, M.indptr)
     )
-    if len(boundary) == 0:
-        F = sp.csr_matrix((M.data, M.indices, M.indptr), shape=(n_rows, k))
-    else:
-        keep = np.ones(len(M.indices), dtype=bool)
-        keep[boundary] = False
-        F = sp.csr_matrix((M.data[keep], M.indices[keep], M.indptr - before), shape=(n_rows, k))
+    plan = None if plans is None else plans.get(key)
+    if plan is None:
+        boundary = np.flatnonzero(M.indices >= k)
+        rows = np.searchsorted(M.indptr, boundary, side="right") - 1
+        counts = np.bincount(rows, minlength=n_rows)
+        before = np.zeros(n_rows + 1, dtype=M.indptr.dtype)
+        np.cumsum(counts, out=before[1:])
+        keep = None
+        if len(boundary):
+            keep = np.ones(len(M.indices), dtype=bool)
+            keep[boundary] = False
+        plan = {
+            "source": (M.indices, M.indptr),  # held: the key's addresses stay theirs
+            "boundary": boundary,
+            "keep": keep,
+            "B": (M.indices[boundary] - k, before),
+            "F": (M.indices, M.indptr) if keep is None else (M.indices[keep], M.indptr - before),
+        }
+        if plans is not None:
+            plans[key] = plan
+    B = sp.csr_matrix((M.data[plan["boundary"]], *plan["B"]), shape=(n_rows, n_cols - k))
+    data = M.data if plan["keep"] is None else M.data[plan["keep"]]
+    F = sp.csr_matrix((data, *plan["F"]), shape=(n_rows, k))
     return F, B
 
 
