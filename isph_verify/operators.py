@@ -40,10 +40,17 @@ class NeighbourList:
     F: np.ndarray  # (dW/dr) / r, 0 for self pairs
     n: int
     h: float
+    on_lattice: bool = False  # every position exactly on a lattice site (the pattern's path)
+    periodic: bool = False  # built with a period (pair vectors are minimum images)
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+    def row_values(self, v: np.ndarray) -> np.ndarray:
+        """v_a for every pair (a, b): ``v[rows]``, by repetition (rows are sorted; faster than
+        the gather)."""
+        return np.repeat(v, np.diff(self.indptr))
 
     def row_sum(self, data: np.ndarray) -> np.ndarray:
         """sum_b data_ab for every a (rows are never empty: the self pair is always there)."""
@@ -55,15 +62,17 @@ class NeighbourList:
 
 
 def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> NeighbourList:
-    """Build the neighbour list with ``cKDTree.query_pairs`` (each unordered pair once).
+    """Build the neighbour list: all pairs closer than the support, in CSR order.
 
-    The pairs and their mirrors go into an int8 COO -> CSR conversion that only fixes the
-    sparsity pattern (O(nnz), scipy's compiled code); the pair geometry and kernel values are
-    then computed directly in CSR order from the coordinates (neighbours have nearby indices on
-    a lattice, so the gathers are cache-friendly). Mirrored pairs stay bitwise consistent:
-    fl(x_a - x_b) = -fl(x_b - x_a) exactly, so r, W and F of (a, b) and (b, a) are identical.
-    Pairs at exactly the support radius are dropped (W and dW/dr vanish there), which on a
-    lattice with h = dx keeps the operators at 9 points.
+    The sparsity pattern comes from lattice index arithmetic when the set is exactly a
+    lattice (``_lattice_pattern``; every frozen set before any jitter) and from
+    ``cKDTree.query_pairs`` otherwise (``_tree_pattern``); both give the same pattern, so the
+    pair geometry and kernel values, computed directly in CSR order from the coordinates
+    (neighbours have nearby indices on a lattice, so the gathers are cache-friendly), are the
+    same bits either way. Mirrored pairs stay bitwise consistent: fl(x_a - x_b) = -fl(x_b -
+    x_a) exactly, so r, W and F of (a, b) and (b, a) are identical. Pairs at exactly the
+    support radius are dropped (W and dW/dr vanish there), which on a lattice with h = dx
+    keeps the operators at 9 points.
 
     ``period`` (optional, (Lx, Ly) with 0 where not periodic) makes the set periodic: the tree
     gets ``boxsize`` and the pair vectors are minimum images, r_ab - L round(r_ab / L)
@@ -73,6 +82,59 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     x = np.ascontiguousarray(x, dtype=float)
     n = len(x)
     radius = kernel.radius(h) * (1.0 - 1e-9)
+    pattern = _lattice_pattern(x, radius, period)
+    indptr, indices = _tree_pattern(x, radius, period) if pattern is None else pattern
+    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
+    # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
+    x0, x1 = x[:, 0].copy(), x[:, 1].copy()
+    rx = x0[rows]
+    rx -= x0[indices]
+    ry = x1[rows]
+    ry -= x1[indices]
+    del x0, x1
+    if period is not None:
+        rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
+    r = np.hypot(rx, ry)
+    q = r / h
+    W = _own(kernel.w(q), q)
+    W /= h**2
+    F = _own(kernel.dw(q), q)  # (dW/dr) / r from here on, in place
+    den = np.multiply(r, h**3, out=q)  # q is not needed any more
+    pos = r > 0.0
+    np.divide(F, den, out=F, where=pos)
+    np.copyto(F, 0.0, where=~pos)  # self pairs (and coincident points): 0, not 0/0
+    del q, den, pos
+    diag = np.flatnonzero(rows == indices)
+    return NeighbourList(
+        indptr=indptr,
+        indices=indices,
+        rows=rows,
+        diag=diag,
+        rx=rx,
+        ry=ry,
+        r=r,
+        W=W,
+        F=F,
+        n=n,
+        h=h,
+        on_lattice=pattern is not None,
+        periodic=period is not None,
+    )
+
+
+def _own(values, work) -> np.ndarray:
+    """A kernel's output as a float array of its own (safe to update in place)."""
+    values = np.asarray(values, dtype=float)
+    if not values.flags.writeable or np.may_share_memory(values, work):
+        values = values.copy()
+    return values
+
+
+def _tree_pattern(x, radius, period):
+    """(indptr, indices) of the pairs closer than ``radius`` from ``cKDTree.query_pairs``
+    (each unordered pair once), mirrored and with the self pairs, through an int8 COO -> CSR
+    conversion (O(nnz), scipy's compiled code, sorted columns)."""
+    n = len(x)
     tree = cKDTree(x) if period is None else cKDTree(x, boxsize=_boxsize(period))
     pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
     selfs = np.arange(n, dtype=np.int32)
@@ -80,22 +142,46 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     b = np.concatenate([pairs[:, 1], pairs[:, 0], selfs])
     del pairs
     pattern = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
-    del a, b
-    indptr, indices = pattern.indptr, pattern.indices
-    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
-    rx = x[rows, 0] - x[indices, 0]
-    ry = x[rows, 1] - x[indices, 1]
-    if period is not None:
-        rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
-    r = np.hypot(rx, ry)
-    q = r / h
-    W = kernel.w(q) / h**2
-    F = np.divide(kernel.dw(q), h**3 * r, out=np.zeros_like(r), where=r > 0.0)
-    del q
-    diag = np.flatnonzero(rows == indices)
-    return NeighbourList(
-        indptr=indptr, indices=indices, rows=rows, diag=diag, rx=rx, ry=ry, r=r, W=W, F=F, n=n, h=h
-    )
+    return pattern.indptr, pattern.indices
+
+
+# rounding of a float pair distance on a lattice, in units of eps * (largest |index| + reach):
+# far more than the few ulps of the coordinates and of the tree's distance arithmetic
+_ROUNDING = 16.0
+
+
+def _lattice_pattern(x, radius, period):
+    """The tree's pattern by index arithmetic when ``x`` is exactly a lattice, else None.
+
+    Positions ij dx (``lattice.lattice_sites``): the pair (a, b) is in the tree's list iff
+    |ij_a - ij_b| dx < radius up to the rounding of the float coordinates, so every lattice
+    offset inside the (shrunk) radius is a neighbour offset, decided in integers; an offset
+    within rounding of the radius (the tree's decision would be the rounding's) or a period
+    that is not a whole number of cells declines (the tree decides)."""
+    from .lattice import lattice_pattern, lattice_sites
+
+    sites = lattice_sites(x)
+    if sites is None:
+        return None
+    ij, dx = sites
+    reach = radius / dx
+    m = int(np.floor(reach)) + 1
+    di, dj = np.meshgrid(np.arange(-m, m + 1), np.arange(-m, m + 1), indexing="xy")
+    dist = np.hypot(di, dj).ravel()
+    eps = np.finfo(float).eps
+    if np.any(np.abs(dist - reach) <= _ROUNDING * eps * (np.abs(ij).max() + reach + 1.0)):
+        return None
+    inside = dist < reach
+    offsets = np.column_stack([di.ravel()[inside], dj.ravel()[inside]])
+    cells = [0, 0]
+    for c in (0, 1):
+        length = 0.0 if period is None else float(period[c])
+        if length:
+            k = round(length / dx)
+            if k < 1 or abs(k * dx - length) > _ROUNDING * eps * length:
+                return None
+            cells[c] = k
+    return lattice_pattern(ij, offsets, tuple(cells))
 
 
 def _boxsize(period):
@@ -113,21 +199,41 @@ def minimum_image(d: np.ndarray, length: float) -> np.ndarray:
 
 def summation_density(nl: NeighbourList, mass: np.ndarray) -> np.ndarray:
     """Equation [13]: rho_a = sum_b m_b W(|r_a - r_b|, h), the self term included."""
-    return nl.row_sum(mass[nl.indices] * nl.W)
+    mw = mass[nl.indices]
+    mw *= nl.W
+    return nl.row_sum(mw)
+
+
+def _symmetric_gradient_data(nl, mass, rho, row_scale=None):
+    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one array per component
+    and row_scale_a per pair (None without ``row_scale``), the divergence's factor.
+
+    The factors common to both components (m_b F_ab, rho_b^2) are formed once; each
+    component's products are the same, in the same order, as written in [14]."""
+    mF = mass[nl.indices]
+    mF *= nl.F
+    rb2 = rho[nl.indices]
+    rb2 **= 2
+    rho2 = rho**2
+    out = []
+    for comp in (nl.rx, nl.ry):
+        g = mF * comp  # m_b grad_a W_ab (component); 0 on the diagonal slot
+        diag = nl.row_sum(g) / rho2
+        np.divide(g, rb2, out=g)
+        g[nl.diag] = diag
+        out.append(g)
+    del mF, rb2
+    return out, None if row_scale is None else nl.row_values(row_scale)
 
 
 def _symmetric_gradient(nl, mass, rho, row_scale=None):
-    """Data of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab, one matrix per component."""
-    b = nl.indices
-    out = []
-    for comp in (nl.rx, nl.ry):
-        g = mass[b] * nl.F * comp  # m_b grad_a W_ab (component); 0 on the diagonal slot
-        data = g / rho[b] ** 2
-        data[nl.diag] = nl.row_sum(g) / rho**2
-        if row_scale is not None:
-            data *= row_scale[nl.rows]
-        out.append(nl.matrix(data))
-    return tuple(out)
+    """Matrices of sum_b m_b (A_a / rho_a^2 + A_b / rho_b^2) grad_a W_ab (``row_scale``:
+    times row_scale_a), one per component."""
+    data, scale = _symmetric_gradient_data(nl, mass, rho, row_scale)
+    if scale is not None:
+        for d in data:
+            d *= scale
+    return tuple(nl.matrix(d) for d in data)
 
 
 def pressure_gradient(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
@@ -151,23 +257,67 @@ def velocity_divergence(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
     return _symmetric_gradient(nl, mass, rho, row_scale=rho)
 
 
+def gradient_and_divergence(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray):
+    """``pressure_gradient`` and ``velocity_divergence`` at once, ``(Gx, Gy, Dx, Dy)``: the
+    divergence's data are the gradient's times rho_a, so the sums are formed once (the same
+    bits as the two calls)."""
+    G, scale = _symmetric_gradient_data(nl, mass, rho, row_scale=rho)
+    return tuple(nl.matrix(d) for d in G + [g * scale for g in G])
+
+
 def _pair_laplacian(nl: NeighbourList, coef: np.ndarray) -> sp.csr_matrix:
     """sum_b coef_ab (A_a - A_b) as a matrix: off-diagonal -coef, diagonal the row sum.
 
-    ``coef`` must be 0 on the diagonal slots."""
-    data = -coef
-    data[nl.diag] = nl.row_sum(coef)
+    ``coef`` must be 0 on the diagonal slots; it is overwritten (it becomes the data)."""
+    diag = nl.row_sum(coef)
+    data = np.negative(coef, out=coef)
+    data[nl.diag] = diag
     return nl.matrix(data)
 
 
-def _r2_over_r2_eta2(nl: NeighbourList, eta: float) -> np.ndarray:
-    """r^2 / (r^2 + eta^2), taken as 0 on the self pairs (where F = 0 anyway)."""
-    r2 = nl.r**2
-    if eta == 0.0:
-        return np.where(r2 > 0.0, 1.0, 0.0)
-    # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs would be
-    # 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
-    return np.divide(r2, r2 + eta**2, out=np.zeros_like(r2), where=r2 > 0.0)
+class _PairFactors:
+    """The pair factors that [16] and [17] share, each formed once: (rho_a + rho_b)^2 and
+    r^2 / (r^2 + eta^2) (0 on the self pairs, where F = 0 anyway)."""
+
+    def __init__(self, nl: NeighbourList, rho: np.ndarray, eta: float):
+        self.density = nl.row_values(rho)
+        self.density += rho[nl.indices]
+        self.density **= 2
+        r2 = np.square(nl.r)
+        pos = r2 > 0.0
+        if eta == 0.0:
+            np.copyto(r2, pos)  # np.where(pos, 1.0, 0.0)
+        else:
+            # r2 > 0 guard: for eta**2 below the smallest float (eta < 1e-154) the self pairs
+            # would be 0/0 = NaN, and NaN * F(=0) poisons the diagonal through the row sum
+            den = r2 + eta**2
+            np.divide(r2, den, out=r2, where=pos)
+            np.copyto(r2, 0.0, where=~pos)
+        self.ratio = r2
+
+
+def _ppe_coef(nl, mass, f: _PairFactors):
+    coef = mass[nl.indices]  # the products of [16] in the order written, in place
+    coef *= 8.0
+    coef /= f.density
+    coef *= nl.F
+    coef *= f.ratio
+    return coef
+
+
+def _viscous_coef(nl, mass, rho, nu, f: _PairFactors):
+    nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
+    mu = rho * nu
+    coef = mass[nl.indices]  # the products of [17] in the order written, in place
+    coef *= 4.0
+    mu_sum = nl.row_values(mu)
+    mu_sum += mu[nl.indices]
+    coef *= mu_sum
+    del mu_sum
+    coef /= f.density
+    coef *= nl.F
+    coef *= f.ratio
+    return coef
 
 
 def ppe_laplacian(
@@ -180,9 +330,7 @@ def ppe_laplacian(
     Rows annihilate constants exactly; with equal masses and constant density L is symmetric
     negative semi-definite. ``eta`` is the regularisation length (Shao & Lo use 0.1 h).
     """
-    a, b = nl.rows, nl.indices
-    coef = mass[b] * 8.0 / (rho[a] + rho[b]) ** 2 * nl.F * _r2_over_r2_eta2(nl, eta)
-    return _pair_laplacian(nl, coef)
+    return _pair_laplacian(nl, _ppe_coef(nl, mass, _PairFactors(nl, rho, eta)))
 
 
 def viscous_laplacian(
@@ -195,13 +343,15 @@ def viscous_laplacian(
 
     with mu = rho nu. For constant density V = nu rho L, so [16] and [17] share one Taylor factor.
     """
-    a, b = nl.rows, nl.indices
-    nu = np.broadcast_to(np.asarray(nu, dtype=float), rho.shape)
-    mu = rho * nu
-    coef = (
-        mass[b] * 4.0 * (mu[a] + mu[b]) / (rho[a] + rho[b]) ** 2 * nl.F * _r2_over_r2_eta2(nl, eta)
-    )
-    return _pair_laplacian(nl, coef)
+    return _pair_laplacian(nl, _viscous_coef(nl, mass, rho, nu, _PairFactors(nl, rho, eta)))
+
+
+def ppe_and_viscous(nl: NeighbourList, mass: np.ndarray, rho: np.ndarray, nu, eta: float = 0.0):
+    """``ppe_laplacian`` and ``viscous_laplacian`` at once, ``(L, V)``, with their common pair
+    factors formed once (the same bits as the two calls)."""
+    f = _PairFactors(nl, rho, eta)
+    L = _pair_laplacian(nl, _ppe_coef(nl, mass, f))
+    return L, _pair_laplacian(nl, _viscous_coef(nl, mass, rho, nu, f))
 
 
 def shepard_interpolation(
