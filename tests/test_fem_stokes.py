@@ -264,10 +264,10 @@ def test_direct_and_minres_agree():
 
 @pytest.mark.verification
 def test_minres_iterations_flat(static_series):
-    """Block-diagonal AMG / pressure-mass preconditioning is h-independent (the mass matrix
-    is spectrally equivalent to the Schur complement for inf-sup stable Taylor-Hood, one
-    V-cycle to L), so the counts stay flat: measured 74, 70, 68 for n = 16, 32, 64 (and 66
-    at 128, 256). Asserted max/min < 1.5, the margin for AMG coarsening differences."""
+    """Block-diagonal refined-P1 / pressure-mass preconditioning is h-independent (the mass
+    matrix is spectrally equivalent to the Schur complement for inf-sup stable Taylor-Hood,
+    the refined P1 Laplacian to L), so the counts stay flat: measured 66, 68, 64 for
+    n = 16, 32, 64 (and 60 at 128, 256). Asserted max/min < 1.5."""
     its = [static_series[n].iterations for n in (16, 32, 64)]
     print("\nMINRES iterations n = 16, 32, 64:", its)
     assert max(its) / min(its) < 1.5

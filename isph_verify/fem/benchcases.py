@@ -1,8 +1,8 @@
 """Benchmark cases of the FEM reference (see ``isph_verify/bench.py``).
 
-Each case is the whole reference computation except file writing: mesh, assembly, AMG
-set-up, MINRES to the default tolerance, stream function and the summary scalars and
-lines (psi_min, vortex centre, centrelines, bottom wall, Moffatt eddies).
+Each case is the whole reference computation except file writing: mesh, assembly,
+preconditioner set-up, MINRES to the default tolerance, stream function and the summary
+scalars and lines (psi_min, vortex centre, centrelines, bottom wall, Moffatt eddies).
 """
 
 from __future__ import annotations

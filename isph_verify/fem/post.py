@@ -5,7 +5,7 @@ so they converge with the discretisation rather than with the node spacing.
 
 * Stream function: u = dpsi/dy, v = -dpsi/dx, hence -lap psi = dv/dx - du/dy (the vorticity)
   with psi = 0 on the walls; one P2 Poisson solve with the velocity Laplacian already
-  assembled (AMG-preconditioned CG). psi < 0 in the primary (clockwise) vortex.
+  assembled (CG preconditioned like the velocity blocks). psi < 0 in the primary (clockwise) vortex.
 * Vortex strength: the extremal P2 dof, then a Nelder-Mead search on the interpolant (a
   piecewise quadratic; its extremum is generally inside an element, off the dofs).
   Vortex centre: the stagnation point u_h = v_h = 0 next to it (see ``stagnation_point``).
@@ -25,7 +25,7 @@ from scipy.optimize import root
 from skfem import Basis, BilinearForm, ElementTriP2, LinearForm, asm
 
 from ..fields import LINE_POINTS, centreline_record
-from .stokes import SolverError, velocity_amg
+from .stokes import SolverError, velocity_preconditioner
 
 __all__ = ["centreline_record", "summary"]
 
@@ -53,10 +53,12 @@ def stream_function(sol) -> np.ndarray:
     qb = Basis(sol.mesh, ElementTriP2(), intorder=4)
     load = asm(_vorticity_load, qb, u=qb.interpolate(sol.u), v=qb.interpolate(sol.v))
     rhs = load[sol.interior]
-    ml = sol._cache.get("amg")
-    if ml is None:
-        ml = velocity_amg(sol.laplacian, "p1_refined", sol.mesh, sol.interior)
-        sol._cache["amg"] = ml
+    prec = sol._cache.get("velocity_preconditioner")
+    if prec is None:  # the direct solver builds none
+        prec = velocity_preconditioner(sol.scene, sol.laplacian, sol.mesh, sol.interior)
+        sol._cache["velocity_preconditioner"] = prec
+    ni = len(rhs)
+    m = spla.LinearOperator((ni, ni), matvec=lambda r: prec(r.reshape(1, ni)).ravel())
     count = [0]
 
     def tick(_):
@@ -65,9 +67,7 @@ def stream_function(sol) -> np.ndarray:
     # 1e-10: the corner-singular vorticity load spans many decades and CG stagnates a
     # little below 1e-10 (relative residual) from rounding on the finest meshes; this is
     # far below the discretisation error of psi (> 1e-8 relative at n = 256).
-    x, info = spla.cg(
-        sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=ml.aspreconditioner(cycle="V"), callback=tick
-    )
+    x, info = spla.cg(sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=m, callback=tick)
     res = np.linalg.norm(rhs - sol.laplacian @ x) / np.linalg.norm(rhs)
     if info != 0 or not res <= 1e-9:
         raise SolverError(

@@ -8,24 +8,30 @@ Why these choices
 -----------------
 * The two velocity components share one scalar P2 space and, because every wall is a
   Dirichlet wall for both, the same interior dofs. So the vector Laplacian is
-  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (skfem), factorised or
-  AMG-coarsened once, reused for u, v and for the stream function. This is Taylor-Hood
+  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (skfem), preconditioned
+  by one operator, reused for u, v and for the stream function. This is Taylor-Hood
   exactly as ``ElementVector(ElementTriP2())`` x ``ElementTriP1()``, only stored block-wise.
+  The interior dofs are numbered row by row on their tensor grid (``tensor_dofs``), and the
+  assembled rounding noise of the exact zeros of right triangles is dropped
+  (``_drop_rounding_zeros``: 45 % of the entries, the products with K twice as fast).
 * Saddle point  K = [[L, 0, Bx^T], [0, L, By^T], [Bx, By, 0]],  B = -(q, div .), symmetric
   and indefinite. The constant pressure spans its null space; the right-hand side is
   consistent because u . n = 0 on every wall.
 * ``solver="direct"``: SuperLU on K with one pressure dof pinned (a sparse gauge; a
   zero-mean constraint row would be dense), then the pressure is shifted to zero mean.
 * ``solver="minres"``: MINRES with the block-diagonal SPD preconditioner
-  blockdiag(AMG, AMG, diag(M_p)^-1): one AMG V-cycle (built on a spectrally equivalent P1
-  matrix, see ``velocity_amg``) approximates L^-1 for each component and the lumped P1
-  pressure mass matrix is spectrally equivalent to the Schur complement B L^-1 B^T for
-  inf-sup stable pairs, so the iteration count is bounded independently of h. The
+  blockdiag(A^-1, A^-1, diag(M_p)^-1): A is the P1 Laplacian of the once refined mesh, a
+  matrix spectrally equivalent to L on the same nodes, inverted exactly by fast
+  diagonalisation (``velocity_preconditioner``), and the lumped P1 pressure mass matrix
+  is spectrally equivalent to the Schur complement B L^-1 B^T for inf-sup stable pairs,
+  so the iteration count is bounded independently of h (60-68 for n = 16 ... 256). The
   singular but consistent system is solved without a pin: the preconditioner projects the
   constant out of the pressure, so the iterates stay in the complement of the null space
   (see ``_solve_minres``); the pressure is shifted to zero mean afterwards.
   A Krylov solve that misses its tolerance raises ``SolverError``; it never returns a
-  silently wrong field.
+  silently wrong field. Until isph-verify's issue 18 the velocity blocks were one
+  Ruge-Stuben V-cycle on A (``amg="p1_refined"``, still available): 66 iterations at
+  n = 256 and ~2.5x the time; the converged fields agree to the solver tolerance.
 * Lid corners: the velocity jumps from (1, 0) to 0 at (0, 1) and (1, 1), so the nodal
   interpolation of the boundary data must decide where the corner node belongs:
   ``corner="static"`` (to the no-slip walls, default) or ``corner="lid"``. The
@@ -47,12 +53,13 @@ from skfem.helpers import dot, grad
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
 from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
+from .fast_diagonalisation import TensorLaplacianInverse, refined_line
 from .mesh import GRADING_RANGE, cavity_mesh, graded_coordinates, locate
 
 CORNERS = SCENE_CORNERS  # the scene's choice lists, defined once (isph_verify.scene)
 LIDS = LID_PROFILES
 SOLVERS = ("direct", "minres")
-AMGS = ("p1_refined", "ruge_stuben", "smoothed_aggregation")
+AMGS = ("fast_diagonalisation", "p1_refined", "ruge_stuben", "smoothed_aggregation")
 TOL_RANGE = (1e-14, 1e-2)
 N_RANGE = (2, 2048)
 DIRECT_MAX_N = 128
@@ -74,7 +81,7 @@ class FemSetup:
     grading: float = 0.0
     tol: float = 1e-8
     maxiter: int = 1000
-    amg: str = "p1_refined"
+    amg: str = "fast_diagonalisation"
     domain: tuple = ((0.0, 1.0), (0.0, 1.0))
     lid_velocity: tuple = (1.0, 0.0)
     nu: float = 1.0
@@ -93,7 +100,7 @@ def fem_setup(
     grading=0.0,
     tol=1e-8,
     maxiter=1000,
-    amg="p1_refined",
+    amg="fast_diagonalisation",
 ) -> FemSetup:
     """Validate the parameters (InputError naming the parameter and its valid range)."""
     return FemSetup(
@@ -209,6 +216,45 @@ def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, 
     return bdofs, ub
 
 
+def tensor_dofs(basis: Basis, n: int, grading: float) -> np.ndarray:
+    """P2 dof numbers on the (2n + 1) x (2n + 1) tensor grid of vertices and midpoints, [j, i].
+
+    Every cell contributes its four edges' midpoints and its centre (the midpoint of its one
+    diagonal), so the P2 dofs are exactly this grid (checked here); ordering the unknowns by
+    it lets ``fast_diagonalisation`` work on them in place, without a permutation.
+    """
+    xf, yf = (refined_line(c) for c in graded_coordinates(n, grading))
+    x, y = basis.doflocs
+    i = np.searchsorted(0.5 * (xf[1:] + xf[:-1]), x)
+    j = np.searchsorted(0.5 * (yf[1:] + yf[:-1]), y)
+    grid = np.full((len(yf), len(xf)), -1, dtype=np.int64)
+    grid[j, i] = np.arange(basis.N)
+    if (grid < 0).any() or max(np.abs(xf[i] - x).max(), np.abs(yf[j] - y).max()) > 1e-12:
+        raise AssertionError("the P2 dofs are no longer the refined tensor grid")
+    return grid
+
+
+def _drop_rounding_zeros(m: sp.csr_matrix, rel: float = 1e-12) -> sp.csr_matrix:
+    """Remove entries below ``rel`` x their row's largest one.
+
+    On axis-aligned right triangles (every cell of ``cavity_mesh``, graded or not) the
+    couplings across a hypotenuse cancel exactly (cot 90 deg = 0): about 45 % of the P2
+    Laplacian and of the divergence blocks are such exact zeros, assembled as rounding
+    noise of ~1e-17 x the row. Dropping them makes the matrices more exact and each
+    product with K half as costly; a genuine entry is at least ~1e-3 x its row (cell
+    aspect ratios stay below ~40 for grading <= 0.95).
+    """
+    m = m.tocsr()
+    size = np.abs(m.data)
+    counts = np.diff(m.indptr)
+    full = counts > 0
+    big = np.zeros(m.shape[0])
+    big[full] = np.maximum.reduceat(size, m.indptr[:-1][full])
+    m.data[size <= rel * np.repeat(big, counts)] = 0.0
+    m.eliminate_zeros()
+    return m
+
+
 def assemble(mesh):
     """Scalar P2 Laplacian, the two P1 x P2 divergence blocks and the lumped P1 mass.
 
@@ -217,9 +263,9 @@ def assemble(mesh):
     """
     basis = Basis(mesh, ElementTriP2(), intorder=2)
     pbasis = basis.with_element(ElementTriP1())
-    lap = asm(_laplace, basis).tocsr()
-    bx = asm(_minus_ddx, basis, pbasis).tocsr()
-    by = asm(_minus_ddy, basis, pbasis).tocsr()
+    lap = _drop_rounding_zeros(asm(_laplace, basis))
+    bx = _drop_rounding_zeros(asm(_minus_ddx, basis, pbasis))
+    by = _drop_rounding_zeros(asm(_minus_ddy, basis, pbasis))
     mp = np.asarray(asm(_mass, pbasis).sum(axis=1)).ravel()
     return basis, pbasis, lap, bx, by, mp
 
@@ -232,7 +278,7 @@ def solve_stokes(
     grading: float = 0.0,
     tol: float = 1e-8,
     maxiter: int = 1000,
-    amg: str = "p1_refined",
+    amg: str = "fast_diagonalisation",
 ) -> StokesSolution:
     """Solve the Stokes cavity on an n x n (optionally graded) mesh; see the module docstring.
 
@@ -254,7 +300,10 @@ def solve_stokes(
     t = time.perf_counter()
     basis, pbasis, lap, bx, by, mp = assemble(mesh)
     bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid)
-    interior = np.setdiff1d(np.arange(basis.N), bdofs)
+    grid = tensor_dofs(basis, scene.n, scene.grading)
+    interior = grid[1:-1, 1:-1].ravel()  # row-major on the tensor grid (fast_diagonalisation)
+    if not np.array_equal(np.sort(bdofs), np.setdiff1d(grid, interior)):
+        raise AssertionError("the boundary P2 dofs are not the tensor grid's outer ring")
     lii = lap[interior][:, interior].tocsr()
     bxi, byi = bx[:, interior].tocsr(), by[:, interior].tocsr()
     # lifting: u = ub on the boundary dofs, v = 0 there
@@ -270,8 +319,9 @@ def solve_stokes(
     if scene.solver == "direct":
         x, iterations = _solve_direct(kmat, rhs, 2 * ni), None
     else:
-        x, iterations, ml = _solve_minres(kmat, rhs, lii, mp, ni, scene, mesh, interior)
-        cache["amg"] = ml
+        prec = velocity_preconditioner(scene, lii, mesh, interior)
+        x, iterations = _solve_minres(kmat, rhs, prec, mp, ni, scene)
+        cache["velocity_preconditioner"] = prec
     residual = float(np.linalg.norm(rhs - kmat @ x) / np.linalg.norm(rhs))
     timings["solve_s"] = time.perf_counter() - t
 
@@ -285,17 +335,34 @@ def solve_stokes(
     )
 
 
-def velocity_amg(lii: sp.csr_matrix, kind: str, mesh, interior: np.ndarray):
-    """AMG hierarchy whose V-cycle stands in for L^-1 (velocity blocks, stream function).
+def velocity_preconditioner(scene: FemSetup, lii: sp.csr_matrix, mesh, interior: np.ndarray):
+    """R (shape (m, interior dofs)) -> an SPD approximation of L^-1 applied to each row.
 
-    ``"p1_refined"`` (default): classical Ruge-Stuben AMG on the P1 Laplacian of the once
+    The velocity blocks of the MINRES preconditioner and the stream-function CG use it.
+    ``"fast_diagonalisation"`` (default): the exact inverse of the P1 Laplacian of the once
+    refined mesh (``fast_diagonalisation``); its nodes are the P2 dofs and the two stiffness
+    matrices are spectrally equivalent with h-independent constants, so the MINRES counts
+    stay flat (60 at n = 256). Both velocity components in one call (two DSTs on a uniform
+    mesh) cost ~1/4 of two V-cycles of ``"p1_refined"`` (Ruge-Stuben AMG on the same P1
+    matrix, 66 iterations at n = 256, the default before issue 18) and need no set-up.
+    ``"ruge_stuben"`` / ``"smoothed_aggregation"``: pyamg on the P2 matrix itself.
+    """
+    if scene.amg == "fast_diagonalisation":
+        xf, yf = (refined_line(c) for c in graded_coordinates(scene.n, scene.grading))
+        return TensorLaplacianInverse(xf, yf).solve
+    cycle = velocity_amg(lii, scene.amg, mesh, interior).aspreconditioner(cycle="V")
+    return lambda r: np.stack([cycle @ row for row in np.atleast_2d(r)])
+
+
+def velocity_amg(lii: sp.csr_matrix, kind: str, mesh, interior: np.ndarray):
+    """pyamg hierarchy whose V-cycle stands in for L^-1 (the ``amg`` options but the default).
+
+    ``"p1_refined"``: classical Ruge-Stuben AMG on the P1 Laplacian of the once
     refined mesh. Its nodes are exactly the P2 dofs (skfem numbers the new midpoint nodes
-    like the P2 facet dofs; checked below) and the two stiffness matrices are spectrally
-    equivalent with h-independent constants, so MINRES counts stay flat; but the P1 matrix
-    has 5-point rows (on right isosceles triangles the diagonal couplings vanish) instead of
-    up to 19 and is an M-matrix, so its hierarchy is lighter
-    (operator complexity 2.2 vs 2.4) and one forward + one backward Gauss-Seidel sweep
-    (a symmetric V-cycle, as MINRES needs) suffices: ~40 % less time at n = 256.
+    like the P2 facet dofs; checked below) and the P1 matrix has 5-point rows (on right
+    isosceles triangles the diagonal couplings vanish) instead of up to 19 and is an
+    M-matrix, so its hierarchy is lighter (operator complexity 2.2 vs 2.4) and one forward
+    + one backward Gauss-Seidel sweep (a symmetric V-cycle, as MINRES needs) suffices.
     ``"ruge_stuben"`` / ``"smoothed_aggregation"``: pyamg directly on the P2 matrix.
     """
     import pyamg
@@ -326,10 +393,9 @@ def _solve_direct(kmat: sp.csr_matrix, rhs: np.ndarray, pin: int) -> np.ndarray:
     return x
 
 
-def _solve_minres(kmat, rhs, lii, mp, ni, scene: FemSetup, mesh, interior):
-    """Block-preconditioned MINRES; returns (x, iterations, AMG hierarchy)."""
-    ml = velocity_amg(lii, scene.amg, mesh, interior)
-    cycle = ml.aspreconditioner(cycle="V")
+def _solve_minres(kmat, rhs, prec, mp, ni, scene: FemSetup):
+    """Block-preconditioned MINRES (``prec``: see ``velocity_preconditioner``);
+    returns (x, iterations)."""
     inv_mp = 1.0 / mp
 
     area = mp.sum()
@@ -342,10 +408,10 @@ def _solve_minres(kmat, rhs, lii, mp, ni, scene: FemSetup, mesh, interior):
         r = np.asarray(r).ravel()
         zp = inv_mp * r[2 * ni :]
         zp -= (mp @ zp) / area
-        return np.concatenate((cycle @ r[:ni], cycle @ r[ni : 2 * ni], zp))
+        return np.concatenate((prec(r[: 2 * ni].reshape(2, ni)).ravel(), zp))
 
     n_tot = kmat.shape[0]
-    prec = spla.LinearOperator((n_tot, n_tot), matvec=apply, dtype=np.float64)
+    block_prec = spla.LinearOperator((n_tot, n_tot), matvec=apply, dtype=np.float64)
     b = rhs.copy()
     b[2 * ni :] -= b[2 * ni :].mean()  # orthogonal to the null vector (0, 0, 1)
     bnorm = np.linalg.norm(b)
@@ -366,7 +432,7 @@ def _solve_minres(kmat, rhs, lii, mp, ni, scene: FemSetup, mesh, interior):
 
     try:
         x, info = spla.minres(
-            kmat, b, rtol=np.finfo(float).eps, maxiter=scene.maxiter, M=prec, callback=check
+            kmat, b, rtol=np.finfo(float).eps, maxiter=scene.maxiter, M=block_prec, callback=check
         )
         res = np.linalg.norm(b - kmat @ x) / bnorm
     except _Converged:
@@ -378,7 +444,7 @@ def _solve_minres(kmat, rhs, lii, mp, ni, scene: FemSetup, mesh, interior):
             f"{res:.3e}; use a looser --tol in [{TOL_RANGE[0]:g}, "
             f"{TOL_RANGE[1]:g}], a larger --maxiter, or --solver direct"
         )
-    return x, state["it"], ml
+    return x, state["it"]
 
 
 class _Converged(Exception):
