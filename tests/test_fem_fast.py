@@ -1,15 +1,17 @@
 """The fast pieces of the FEM reference (isph_verify.fem): the fast-diagonalisation inverse
-of the refined P1 Laplacian, the tensor ordering of the P2 dofs, the rounding-zero drop."""
+of the refined P1 Laplacian, the tensor ordering of the P2 dofs, the rounding-zero drop,
+the closed-form element integrals and point values (against skfem's own)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from skfem import Basis, ElementTriP1, ElementTriP2, asm
+from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, LinearForm, asm
 
+from isph_verify.fem import assembly
 from isph_verify.fem.fast_diagonalisation import TensorLaplacianInverse, refined_line
 from isph_verify.fem.mesh import cavity_mesh, graded_coordinates
-from isph_verify.fem.stokes import _drop_rounding_zeros, _laplace, tensor_dofs
+from isph_verify.fem.stokes import _drop_rounding_zeros, _laplace, solve_stokes, tensor_dofs
 
 
 def _refined_p1_laplacian(n: int, grading: float):
@@ -64,3 +66,74 @@ def test_dropped_entries_are_rounding_noise(grading):
     assert 0.3 < 1.0 - kept.nnz / full.nnz < 0.6
     assert abs(kept - kept.T).max() < 1e-14 * rowmax.max()
     assert (kept != 0).sum() == kept.nnz  # no stored zeros left
+
+
+# ------------------------------------------------------- closed-form element integrals
+
+
+@BilinearForm
+def _minus_ddx(u, q, w):
+    return -u.grad[0] * q
+
+
+@BilinearForm
+def _mass(u, v, w):
+    return u * v
+
+
+@LinearForm
+def _vorticity(q, w):
+    return (w["v"].grad[0] - w["u"].grad[1]) * q
+
+
+@LinearForm
+def _dpdy(q, w):
+    return w["p"].grad[1] * q
+
+
+def test_assembly_matches_skfem():
+    """Every integral of ``assembly`` against skfem's quadrature of the same form (exact
+    quadrature on both sides, so they agree to rounding: measured <= 5e-15 relative) on a
+    graded mesh (every triangle different), with skfem's own dof numbering."""
+    mesh = cavity_mesh(6, 0.7)
+    b2 = Basis(mesh, ElementTriP2(), intorder=4)
+    b1 = b2.with_element(ElementTriP1())
+    n_p = mesh.p.shape[1]
+    rng = np.random.default_rng(2)
+    u, v, p = rng.standard_normal(b2.N), rng.standard_normal(b2.N), rng.standard_normal(n_p)
+
+    def close(a, b):
+        a, b = (x.toarray() if hasattr(x, "toarray") else x for x in (a, b))
+        assert np.abs(a - b).max() <= 1e-13 * np.abs(b).max()
+
+    close(assembly.p2_laplacian(mesh, b2.element_dofs, b2.N), asm(_laplace, b2))
+    bx, _ = assembly.p1_p2_derivatives(mesh, mesh.t, b2.element_dofs, n_p, b2.N)
+    close(-bx, asm(_minus_ddx, b2, b1))
+    close(assembly.p1_mass(mesh), asm(_mass, b1))
+    close(assembly.lumped_p1_mass(mesh), np.asarray(asm(_mass, b1).sum(axis=1)).ravel())
+    close(
+        assembly.p2_vorticity_load(mesh, b2.element_dofs, u, v),
+        asm(_vorticity, b2, u=b2.interpolate(u), v=b2.interpolate(v)),
+    )
+    close(assembly.p1_gradient_load(mesh, p, 1), asm(_dpdy, b1, p=b1.interpolate(p)))
+
+
+def test_point_values_match_skfem():
+    """``probes`` / ``interpolate`` (closed-form shape functions) against skfem's basis
+    evaluation at the same points: values and both first derivatives, P2 and P1."""
+    sol = solve_stokes(6, grading=0.5, solver="direct")
+    pts = np.random.default_rng(3).uniform(0.0, 1.0, (50, 2))
+    pts[:4] = [[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [0.25, 1.0]]  # corners, nodes, edges
+    for basis, f in ((sol.basis, sol.u), (sol.pbasis, sol.p)):
+        _, cells = sol.locate(pts)
+        ref = basis.mapping.invF(pts.T[:, :, None], tind=cells)
+        for derivative in (None, 0, 1):
+            want = np.zeros(len(pts))
+            for k in range(basis.Nbfun):
+                phi = basis.elem.gbasis(basis.mapping, ref, k, tind=cells)[0]
+                val = phi if derivative is None else phi.grad[derivative]
+                want += np.asarray(val)[:, 0] * f[basis.element_dofs[k, cells]]
+            got = sol.probes(basis, pts, derivative) @ f
+            assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+        (direct,) = sol.interpolate(basis, pts, f)
+        assert np.abs(direct - sol.probes(basis, pts) @ f).max() <= 1e-14 * np.abs(f).max()

@@ -22,36 +22,20 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.optimize import minimize, minimize_scalar
 from scipy.optimize import root
-from skfem import Basis, BilinearForm, ElementTriP2, LinearForm, asm
 
 from ..fields import LINE_POINTS, centreline_record
+from . import assembly
 from .stokes import SolverError, velocity_preconditioner
 
 __all__ = ["centreline_record", "summary"]
-
-
-@LinearForm
-def _vorticity_load(q, w):
-    return (w["v"].grad[0] - w["u"].grad[1]) * q
-
-
-@LinearForm
-def _dpdy_load(q, w):
-    return w["p"].grad[1] * q
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
 
 
 def stream_function(sol) -> np.ndarray:
     """P2 dofs of psi (cached on the solution)."""
     if "psi" in sol._cache:
         return sol._cache["psi"]
-    # vorticity (P1, discontinuous) x P2 test function: degree 3 integrand
-    qb = Basis(sol.mesh, ElementTriP2(), intorder=4)
-    load = asm(_vorticity_load, qb, u=qb.interpolate(sol.u), v=qb.interpolate(sol.v))
+    # vorticity (P1, discontinuous) x P2 test function: degree 3, integrated exactly
+    load = assembly.p2_vorticity_load(sol.mesh, sol.basis.element_dofs, sol.u, sol.v)
     rhs = load[sol.interior]
     prec = sol._cache.get("velocity_preconditioner")
     if prec is None:  # the direct solver builds none
@@ -83,7 +67,7 @@ def stream_function(sol) -> np.ndarray:
 
 def psi_at(sol, points) -> np.ndarray:
     """Stream function at points of shape (N, 2)."""
-    return sol.probes(sol.basis, points) @ stream_function(sol)
+    return sol.interpolate(sol.basis, points, stream_function(sol))[0]
 
 
 def _refine_extremum(sol, start, sign: float, box) -> tuple[float, np.ndarray]:
@@ -93,7 +77,7 @@ def _refine_extremum(sol, start, sign: float, box) -> tuple[float, np.ndarray]:
 
     def f(z):
         z = np.clip(z, lo, hi)
-        return sign * float((sol.probes(sol.basis, z[None, :]) @ psi)[0])
+        return sign * float(sol.interpolate(sol.basis, z[None, :], psi)[0][0])
 
     h = 0.5 / sol.scene.n
     simplex = np.array([start, start + [h, 0.0], start + [0.0, h]])
@@ -205,9 +189,8 @@ def recovered_dpdy(sol) -> np.ndarray:
     """P1 dofs of the L2 projection of dp_h/dy onto continuous P1 (cached)."""
     if "dpdy" in sol._cache:
         return sol._cache["dpdy"]
-    pb = sol.pbasis  # degree-2 quadrature: exact for P1 x P1 and P0 x P1
-    mass = asm(_mass, pb).tocsr()
-    load = asm(_dpdy_load, pb, p=pb.interpolate(sol.p))
+    mass = assembly.p1_mass(sol.mesh)
+    load = assembly.p1_gradient_load(sol.mesh, sol.p, 1)
     # the P1 mass matrix is spectrally equivalent to its diagonal (condition number < 4 on
     # shape-regular meshes, the graded ones included), so Jacobi-CG needs ~20 iterations
     g, info = spla.cg(mass, load, rtol=1e-12, maxiter=500, M=sp.diags(1.0 / mass.diagonal()))
@@ -220,7 +203,7 @@ def recovered_dpdy(sol) -> np.ndarray:
 def bottom_wall(sol, count: int = LINE_POINTS) -> dict:
     """dp/dy on y = 0 at ``count`` equally spaced x (recovered gradient, see module doc)."""
     pts = line_points(0.0, 1, count)
-    g = sol.probes(sol.pbasis, pts) @ recovered_dpdy(sol)
+    (g,) = sol.interpolate(sol.pbasis, pts, recovered_dpdy(sol))
     return {
         "x": pts[:, 0].tolist(),
         "dpdy": g.tolist(),

@@ -53,6 +53,7 @@ from skfem.helpers import dot, grad
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
 from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
+from . import assembly
 from .fast_diagonalisation import TensorLaplacianInverse, refined_line
 from .mesh import GRADING_RANGE, cavity_mesh, graded_coordinates, locate
 
@@ -125,21 +126,6 @@ def _laplace(u, v, w):
     return dot(grad(u), grad(v))
 
 
-@BilinearForm
-def _minus_ddx(u, q, w):
-    return -u.grad[0] * q
-
-
-@BilinearForm
-def _minus_ddy(u, q, w):
-    return -u.grad[1] * q
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
-
-
 @dataclass
 class StokesSolution:
     """A solved cavity: P2 velocity dofs ``u``, ``v`` and P1 pressure dofs ``p`` on ``mesh``.
@@ -182,27 +168,43 @@ class StokesSolution:
         xs, ys = graded_coordinates(self.scene.n, self.scene.grading)
         return pts, locate(xs, ys, pts)
 
+    def _local(self, basis: Basis, points, derivative: int | None = None):
+        """Element dofs (nbfun, N) of the triangle holding each point and the basis values
+        (or d/dx_k, k = derivative) there (closed-form shape functions, see ``assembly``)."""
+        pts, cells = self.locate(points)
+        if "geometry" not in self._cache:
+            self._cache["geometry"] = assembly.geometry(self.mesh)
+        inv = self._cache["geometry"][1][cells]  # (N, 2, 2): d xi_a / d x_k
+        d = pts - self.mesh.p[:, self.mesh.t[0, cells]]
+        xi = inv[:, 0, 0] * d[0] + inv[:, 0, 1] * d[1]
+        eta = inv[:, 1, 0] * d[0] + inv[:, 1, 1] * d[1]
+        vals, grads = assembly.shape_functions(basis.Nbfun, xi, eta)
+        if derivative is not None:
+            vals = grads[:, 0] * inv[:, 0, derivative] + grads[:, 1] * inv[:, 1, derivative]
+        return basis.element_dofs[:, cells], vals
+
     def probes(self, basis: Basis, points, derivative: int | None = None) -> sp.csr_matrix:
         """Sparse matrix mapping dofs of ``basis`` to values (or d/dx_k, k = derivative) at points.
 
         skfem's ``Basis.probes`` does the same with its generic element finder; ours uses the
         tensor structure (see ``mesh.locate``) and also gives first derivatives.
         """
-        pts, cells = self.locate(points)
-        ref = basis.mapping.invF(pts[:, :, None], tind=cells)
-        vals = []
-        for k in range(basis.Nbfun):
-            phi = basis.elem.gbasis(basis.mapping, ref, k, tind=cells)[0]
-            vals.append(np.asarray(phi) if derivative is None else phi.grad[derivative])
-        npts = pts.shape[1]
+        dofs, vals = self._local(basis, points, derivative)
+        npts = dofs.shape[1]
         rows = np.tile(np.arange(npts), basis.Nbfun)
-        cols = basis.element_dofs[:, cells].ravel()
-        return sp.csr_matrix((np.ravel(vals), (rows, cols)), shape=(npts, basis.N))
+        return sp.csr_matrix((vals.ravel(), (rows, dofs.ravel())), shape=(npts, basis.N))
+
+    def interpolate(self, basis: Basis, points, *fields: np.ndarray) -> list[np.ndarray]:
+        """Each of ``fields`` (dof vectors of ``basis``) at ``points``: ``probes`` without
+        building the matrix (the post-processing's searches evaluate single points)."""
+        dofs, vals = self._local(basis, points)
+        return [np.einsum("kn,kn->n", vals, f[dofs]) for f in fields]
 
     def evaluate(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """u, v, p at ``points`` (array of shape (N, 2) inside [0, 1]^2)."""
-        pu = self.probes(self.basis, points)
-        return pu @ self.u, pu @ self.v, self.probes(self.pbasis, points) @ self.p
+        u, v = self.interpolate(self.basis, points, self.u, self.v)
+        (p,) = self.interpolate(self.pbasis, points, self.p)
+        return u, v, p
 
 
 def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, np.ndarray]:
@@ -256,18 +258,45 @@ def _drop_rounding_zeros(m: sp.csr_matrix, rel: float = 1e-12) -> sp.csr_matrix:
 
 
 def assemble(mesh):
-    """Scalar P2 Laplacian, the two P1 x P2 divergence blocks and the lumped P1 mass.
+    """The scalar P2 and the P1 pressure bases and the lumped P1 pressure mass.
 
-    Quadrature of degree 2 is exact for all three (grad P2 . grad P2 and P1 x grad P2 are
-    quadratics on straight triangles), half the points of skfem's default for P2.
+    The bases carry the dofs, the element map and the probes; the matrices are integrated
+    by ``assembly`` (exactly, from reference-element matrices), so the bases get skfem's
+    cheapest quadrature (1 point, half the set-up of degree 2): not meant for ``asm``.
     """
-    basis = Basis(mesh, ElementTriP2(), intorder=2)
-    pbasis = basis.with_element(ElementTriP1())
-    lap = _drop_rounding_zeros(asm(_laplace, basis))
-    bx = _drop_rounding_zeros(asm(_minus_ddx, basis, pbasis))
-    by = _drop_rounding_zeros(asm(_minus_ddy, basis, pbasis))
-    mp = np.asarray(asm(_mass, pbasis).sum(axis=1)).ravel()
-    return basis, pbasis, lap, bx, by, mp
+    basis = Basis(mesh, ElementTriP2(), intorder=1)
+    return basis, basis.with_element(ElementTriP1()), assembly.lumped_p1_mass(mesh)
+
+
+def saddle_point(mesh, basis: Basis, interior: np.ndarray, bdofs: np.ndarray, ub: np.ndarray):
+    """K (see the module docstring), its right-hand side and L, on the ``interior`` dofs.
+
+    The matrices are assembled numbered interior first (in the order of ``interior``), then
+    boundary (the order of ``bdofs``), so every block is a contiguous slice; u = ub on the
+    boundary dofs and v = 0 there are lifted into the right-hand side.
+    """
+    ni, n_p = len(interior), mesh.p.shape[1]
+    pos = np.empty(basis.N, dtype=np.int64)
+    pos[interior], pos[bdofs] = np.arange(ni), ni + np.arange(len(bdofs))
+    dofs = pos[basis.element_dofs]
+    lap = _drop_rounding_zeros(assembly.p2_laplacian(mesh, dofs, basis.N))
+    bx, by = (
+        -_drop_rounding_zeros(d)
+        for d in assembly.p1_p2_derivatives(mesh, mesh.t, dofs, n_p, basis.N)
+    )
+    lii, bxi, byi = lap[:ni, :ni], bx[:, :ni], by[:, :ni]
+    rhs = np.concatenate((-(lap[:ni, ni:] @ ub), np.zeros(ni), -(bx[:, ni:] @ ub)))
+    # hstack / vstack of CSR blocks are index concatenations (bmat goes through COO: 3x slower)
+    zero = sp.csr_matrix((ni, ni))
+    kmat = sp.vstack(
+        [
+            sp.hstack([lii, zero, bxi.T.tocsr()], format="csr"),
+            sp.hstack([zero, lii, byi.T.tocsr()], format="csr"),
+            sp.hstack([bxi, byi, sp.csr_matrix((n_p, n_p))], format="csr"),
+        ],
+        format="csr",
+    )
+    return kmat, rhs, lii
 
 
 def solve_stokes(
@@ -298,19 +327,13 @@ def solve_stokes(
     timings["mesh_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
-    basis, pbasis, lap, bx, by, mp = assemble(mesh)
+    basis, pbasis, mp = assemble(mesh)
     bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid)
     grid = tensor_dofs(basis, scene.n, scene.grading)
     interior = grid[1:-1, 1:-1].ravel()  # row-major on the tensor grid (fast_diagonalisation)
     if not np.array_equal(np.sort(bdofs), np.setdiff1d(grid, interior)):
         raise AssertionError("the boundary P2 dofs are not the tensor grid's outer ring")
-    lii = lap[interior][:, interior].tocsr()
-    bxi, byi = bx[:, interior].tocsr(), by[:, interior].tocsr()
-    # lifting: u = ub on the boundary dofs, v = 0 there
-    rhs = np.concatenate(
-        (-(lap[interior][:, bdofs] @ ub), np.zeros(len(interior)), -(bx[:, bdofs] @ ub))
-    )
-    kmat = sp.bmat([[lii, None, bxi.T], [None, lii, byi.T], [bxi, byi, None]], format="csr")
+    kmat, rhs, lii = saddle_point(mesh, basis, interior, bdofs, ub)
     timings["assemble_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
