@@ -11,6 +11,7 @@ from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, LinearForm, a
 from isph_verify.fem import assembly
 from isph_verify.fem.fast_diagonalisation import TensorLaplacianInverse, refined_line
 from isph_verify.fem.mesh import cavity_mesh, graded_coordinates
+from isph_verify.fem.spaces import lagrange_spaces
 from isph_verify.fem.stokes import _drop_rounding_zeros, _laplace, solve_stokes, tensor_dofs
 
 
@@ -124,7 +125,8 @@ def test_point_values_match_skfem():
     sol = solve_stokes(6, grading=0.5, solver="direct")
     pts = np.random.default_rng(3).uniform(0.0, 1.0, (50, 2))
     pts[:4] = [[0.0, 0.0], [1.0, 1.0], [0.5, 0.5], [0.25, 1.0]]  # corners, nodes, edges
-    for basis, f in ((sol.basis, sol.u), (sol.pbasis, sol.p)):
+    b2 = Basis(sol.mesh, ElementTriP2(), intorder=1)
+    for basis, f in ((b2, sol.u), (b2.with_element(ElementTriP1()), sol.p)):
         _, cells = sol.locate(pts)
         ref = basis.mapping.invF(pts.T[:, :, None], tind=cells)
         for derivative in (None, 0, 1):
@@ -137,3 +139,15 @@ def test_point_values_match_skfem():
             assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
         (direct,) = sol.interpolate(basis, pts, f)
         assert np.abs(direct - sol.probes(basis, pts) @ f).max() <= 1e-14 * np.abs(f).max()
+
+
+@pytest.mark.parametrize("grading", [0.0, 0.8])
+def test_spaces_are_skfems(grading):
+    """The light P2 / P1 spaces number and place the dofs exactly like skfem's ``Basis``
+    (locations to rounding: measured equal at 0.0 and <= 1e-16 graded)."""
+    mesh = cavity_mesh(5, grading)
+    for space, elem in zip(lagrange_spaces(mesh), (ElementTriP2(), ElementTriP1())):
+        basis = Basis(mesh, elem)
+        assert np.array_equal(space.element_dofs, basis.element_dofs)
+        assert space.N == basis.N and space.Nbfun == basis.Nbfun
+        np.testing.assert_allclose(space.doflocs, basis.doflocs, rtol=0, atol=1e-15)

@@ -59,16 +59,17 @@ def geometry(mesh) -> tuple[np.ndarray, np.ndarray]:
 
 def _scatter(local: np.ndarray, rows: np.ndarray, cols: np.ndarray, shape) -> sp.csr_matrix:
     """Sum element matrices local (n_el, r, c) at dofs rows (r, n_el) x cols (c, n_el)."""
-    r = np.broadcast_to(rows.T[:, :, None], local.shape).ravel()
-    c = np.broadcast_to(cols.T[:, None, :], local.shape).ravel()
     idx = np.int32 if max(shape) < 2**31 else np.int64
-    return sp.csr_matrix((local.ravel(), (r.astype(idx), c.astype(idx))), shape=shape)
+    n_r, n_c = local.shape[1:]
+    r = np.repeat(rows.T.astype(idx), n_c, axis=1)  # entry (e, i, j) -> rows[i, e]
+    c = np.tile(cols.T.astype(idx), (1, n_r))  # -> cols[j, e]
+    return sp.csr_matrix((local.ravel(), (r.ravel(), c.ravel())), shape=shape)
 
 
 def p2_laplacian(mesh, dofs: np.ndarray, n_dofs: int) -> sp.csr_matrix:
     """int grad phi_i . grad phi_j over P2 (``dofs``: the (6, n_el) element dofs)."""
     det, inv = geometry(mesh)
-    g = np.einsum("eak,ebk->eab", inv, inv).reshape(-1, 4) * det[:, None]
+    g = (inv[:, :, None, :] * inv[:, None, :, :]).sum(axis=3).reshape(-1, 4) * det[:, None]
     local = (g @ _reference()["R"].reshape(4, 36)).reshape(-1, 6, 6)
     return _scatter(local, dofs, dofs, (n_dofs, n_dofs))
 
@@ -112,13 +113,12 @@ def p2_vorticity_load(mesh, dofs, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     e = _reference()["E"]  # (2, 6, 6)
     ue, ve = u[dofs].T, v[dofs].T  # (n_el, 6)
     # d(f)/dx_k at the reference level: sum_a (A^-1)_ak E_a f
-    ev = np.einsum("aij,ej->eai", e, ve)
-    eu = np.einsum("aij,ej->eai", e, ue)
+    ev0, ev1, eu0, eu1 = ve @ e[0].T, ve @ e[1].T, ue @ e[0].T, ue @ e[1].T
     local = det[:, None] * (
-        inv[:, 0, 0, None] * ev[:, 0]
-        + inv[:, 1, 0, None] * ev[:, 1]
-        - inv[:, 0, 1, None] * eu[:, 0]
-        - inv[:, 1, 1, None] * eu[:, 1]
+        inv[:, 0, 0, None] * ev0
+        + inv[:, 1, 0, None] * ev1
+        - inv[:, 0, 1, None] * eu0
+        - inv[:, 1, 1, None] * eu1
     )
     return np.bincount(dofs.T.ravel(), local.ravel(), minlength=len(u))
 

@@ -75,7 +75,8 @@ class TensorLaplacianInverse:
         if self.vx is None:
             from scipy.fft import dstn
 
-            z = dstn(grid, type=1, axes=(1, 2), norm="ortho") * self.inv_eig
-            return dstn(z, type=1, axes=(1, 2), norm="ortho").reshape(r.shape)
+            z = dstn(grid, type=1, axes=(1, 2), norm="ortho")
+            z *= self.inv_eig  # z is ours: transform it in place (half the time of a copy)
+            return dstn(z, type=1, axes=(1, 2), norm="ortho", overwrite_x=True).reshape(r.shape)
         z = np.matmul(self.vy.T, grid @ self.vx) * self.inv_eig
         return np.matmul(self.vy, z @ self.vx.T).reshape(r.shape)

@@ -47,7 +47,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
+from skfem import Basis, BilinearForm, ElementTriP1, asm
 from skfem.helpers import dot, grad
 
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
@@ -55,6 +55,8 @@ from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
 from . import assembly
 from .fast_diagonalisation import TensorLaplacianInverse, refined_line
+from .minres import minres
+from .spaces import Space, lagrange_spaces
 from .mesh import GRADING_RANGE, cavity_mesh, graded_coordinates, locate
 
 CORNERS = SCENE_CORNERS  # the scene's choice lists, defined once (isph_verify.scene)
@@ -136,8 +138,8 @@ class StokesSolution:
 
     scene: FemSetup
     mesh: object
-    basis: Basis  # scalar P2 (both velocity components, stream function)
-    pbasis: Basis  # P1 pressure
+    basis: Space  # scalar P2 (both velocity components, stream function)
+    pbasis: Space  # P1 pressure
     u: np.ndarray
     v: np.ndarray
     p: np.ndarray
@@ -168,7 +170,7 @@ class StokesSolution:
         xs, ys = graded_coordinates(self.scene.n, self.scene.grading)
         return pts, locate(xs, ys, pts)
 
-    def _local(self, basis: Basis, points, derivative: int | None = None):
+    def _local(self, basis: Space, points, derivative: int | None = None):
         """Element dofs (nbfun, N) of the triangle holding each point and the basis values
         (or d/dx_k, k = derivative) there (closed-form shape functions, see ``assembly``)."""
         pts, cells = self.locate(points)
@@ -183,7 +185,7 @@ class StokesSolution:
             vals = grads[:, 0] * inv[:, 0, derivative] + grads[:, 1] * inv[:, 1, derivative]
         return basis.element_dofs[:, cells], vals
 
-    def probes(self, basis: Basis, points, derivative: int | None = None) -> sp.csr_matrix:
+    def probes(self, basis: Space, points, derivative: int | None = None) -> sp.csr_matrix:
         """Sparse matrix mapping dofs of ``basis`` to values (or d/dx_k, k = derivative) at points.
 
         skfem's ``Basis.probes`` does the same with its generic element finder; ours uses the
@@ -194,7 +196,7 @@ class StokesSolution:
         rows = np.tile(np.arange(npts), basis.Nbfun)
         return sp.csr_matrix((vals.ravel(), (rows, dofs.ravel())), shape=(npts, basis.N))
 
-    def interpolate(self, basis: Basis, points, *fields: np.ndarray) -> list[np.ndarray]:
+    def interpolate(self, basis: Space, points, *fields: np.ndarray) -> list[np.ndarray]:
         """Each of ``fields`` (dof vectors of ``basis``) at ``points``: ``probes`` without
         building the matrix (the post-processing's searches evaluate single points)."""
         dofs, vals = self._local(basis, points)
@@ -207,9 +209,10 @@ class StokesSolution:
         return u, v, p
 
 
-def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, np.ndarray]:
-    """Boundary P2 dofs and the lid value of u there (v = 0 on every wall)."""
-    bdofs = basis.get_dofs().flatten()
+def boundary_velocity(basis, corner: str, lid: str, bdofs=None) -> tuple[np.ndarray, np.ndarray]:
+    """Boundary P2 dofs (default: an skfem ``Basis``'s ``get_dofs()``) and the lid value of u
+    there (v = 0 on every wall)."""
+    bdofs = basis.get_dofs().flatten() if bdofs is None else bdofs
     x, y = basis.doflocs[:, bdofs]
     top = y == 1.0  # exact: the mesh keeps y = 1 and midpoints of it
     ub = np.where(top, lid_profile(x, lid), 0.0)
@@ -218,7 +221,7 @@ def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, 
     return bdofs, ub
 
 
-def tensor_dofs(basis: Basis, n: int, grading: float) -> np.ndarray:
+def tensor_dofs(basis, n: int, grading: float) -> np.ndarray:
     """P2 dof numbers on the (2n + 1) x (2n + 1) tensor grid of vertices and midpoints, [j, i].
 
     Every cell contributes its four edges' midpoints and its centre (the midpoint of its one
@@ -258,17 +261,12 @@ def _drop_rounding_zeros(m: sp.csr_matrix, rel: float = 1e-12) -> sp.csr_matrix:
 
 
 def assemble(mesh):
-    """The scalar P2 and the P1 pressure bases and the lumped P1 pressure mass.
-
-    The bases carry the dofs, the element map and the probes; the matrices are integrated
-    by ``assembly`` (exactly, from reference-element matrices), so the bases get skfem's
-    cheapest quadrature (1 point, half the set-up of degree 2): not meant for ``asm``.
-    """
-    basis = Basis(mesh, ElementTriP2(), intorder=1)
-    return basis, basis.with_element(ElementTriP1()), assembly.lumped_p1_mass(mesh)
+    """The scalar P2 and the P1 pressure spaces (``spaces``) and the lumped P1 mass."""
+    basis, pbasis = lagrange_spaces(mesh)
+    return basis, pbasis, assembly.lumped_p1_mass(mesh)
 
 
-def saddle_point(mesh, basis: Basis, interior: np.ndarray, bdofs: np.ndarray, ub: np.ndarray):
+def saddle_point(mesh, basis: Space, interior: np.ndarray, bdofs: np.ndarray, ub: np.ndarray):
     """K (see the module docstring), its right-hand side and L, on the ``interior`` dofs.
 
     The matrices are assembled numbered interior first (in the order of ``interior``), then
@@ -328,11 +326,10 @@ def solve_stokes(
 
     t = time.perf_counter()
     basis, pbasis, mp = assemble(mesh)
-    bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid)
     grid = tensor_dofs(basis, scene.n, scene.grading)
     interior = grid[1:-1, 1:-1].ravel()  # row-major on the tensor grid (fast_diagonalisation)
-    if not np.array_equal(np.sort(bdofs), np.setdiff1d(grid, interior)):
-        raise AssertionError("the boundary P2 dofs are not the tensor grid's outer ring")
+    ring = np.concatenate((grid[0], grid[-1], grid[1:-1, 0], grid[1:-1, -1]))
+    bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid, ring)
     kmat, rhs, lii = saddle_point(mesh, basis, interior, bdofs, ub)
     timings["assemble_s"] = time.perf_counter() - t
 
@@ -420,55 +417,46 @@ def _solve_minres(kmat, rhs, prec, mp, ni, scene: FemSetup):
     """Block-preconditioned MINRES (``prec``: see ``velocity_preconditioner``);
     returns (x, iterations)."""
     inv_mp = 1.0 / mp
-
     area = mp.sum()
 
     def apply(r):
         # diag(M_p)^-1, then remove the M_p-weighted mean: P_p = M_p^-1 - 1 1^T / |Omega| is
         # symmetric positive semi-definite with null space M_p 1, so every Krylov iterate
         # keeps a zero-mean pressure and MINRES never sees the singular direction (left in,
-        # rounding lets it grow and SciPy stops early on its ill-conditioning test).
-        r = np.asarray(r).ravel()
-        zp = inv_mp * r[2 * ni :]
+        # rounding lets it grow and MINRES stops early on its ill-conditioning test).
+        z = np.empty_like(r)
+        z[: 2 * ni] = prec(r[: 2 * ni].reshape(2, ni)).ravel()
+        zp = z[2 * ni :]
+        np.multiply(inv_mp, r[2 * ni :], out=zp)
         zp -= (mp @ zp) / area
-        return np.concatenate((prec(r[: 2 * ni].reshape(2, ni)).ravel(), zp))
+        return z
 
-    n_tot = kmat.shape[0]
-    block_prec = spla.LinearOperator((n_tot, n_tot), matvec=apply, dtype=np.float64)
     b = rhs.copy()
     b[2 * ni :] -= b[2 * ni :].mean()  # orthogonal to the null vector (0, 0, 1)
     bnorm = np.linalg.norm(b)
-    state = {"it": 0, "res": np.inf, "x": None}
+    state = {"res": np.inf, "last": 0, "low": 1.0}
 
-    def check(xk):
-        # Stop on the TRUE relative residual ||b - K x|| / ||b||: SciPy's own test is a
-        # backward error on the preconditioned residual, which here stops ~1e3 x too early.
-        # The extra K product is checked every second iteration (10 % of an iteration's
-        # cost saved, at most one iteration more).
-        state["it"] += 1
-        if state["it"] % 2:
-            return
-        state["res"] = np.linalg.norm(b - kmat @ xk) / bnorm
-        if state["res"] <= scene.tol:
-            state["x"] = xk.copy()
-            raise _Converged
+    def stop(x, k, estimate):
+        # Stop on the TRUE relative residual ||b - K x|| / ||b||: MINRES's free estimate is
+        # the preconditioned one, ||r||_{M^-1} / ||b||_{M^-1}, which here stops ~1e3 x too
+        # early when used as the test. The two track each other (true / estimate in
+        # 0.36 ... 1.2 over a solve), so the extra K product is spent only where the true
+        # residual may meet the tolerance, judged with the smallest ratio measured so far,
+        # and every 8th iteration to measure it: ~12 products in a 60-iteration solve.
+        if k - state["last"] < 8 and estimate * state["low"] > scene.tol:
+            return False
+        state["last"] = k
+        state["res"] = np.linalg.norm(b - kmat @ x) / bnorm
+        state["low"] = min(state["low"], state["res"] / estimate)
+        return state["res"] <= scene.tol
 
-    try:
-        x, info = spla.minres(
-            kmat, b, rtol=np.finfo(float).eps, maxiter=scene.maxiter, M=block_prec, callback=check
-        )
-        res = np.linalg.norm(b - kmat @ x) / bnorm
-    except _Converged:
-        x, res = state["x"], state["res"]
+    x, its, reason = minres(kmat.dot, apply, b, scene.maxiter, stop)
+    res = state["res"] if reason == "stop" else np.linalg.norm(b - kmat @ x) / bnorm
     if not np.isfinite(res) or res > scene.tol:
         raise SolverError(
             f"--tol: MINRES did not reach relative residual {scene.tol:g} in "
-            f"{state['it']} iterations (--maxiter {scene.maxiter}): residual "
+            f"{its} iterations (--maxiter {scene.maxiter}): residual "
             f"{res:.3e}; use a looser --tol in [{TOL_RANGE[0]:g}, "
             f"{TOL_RANGE[1]:g}], a larger --maxiter, or --solver direct"
         )
-    return x, state["it"]
-
-
-class _Converged(Exception):
-    """Raised from the MINRES callback once the true residual meets the tolerance."""
+    return x, its
