@@ -20,8 +20,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.optimize import minimize, minimize_scalar
-from scipy.optimize import root
 
 from ..fields import LINE_POINTS, centreline_record
 from . import assembly
@@ -81,6 +79,8 @@ def _refine_extremum(sol, start, sign: float, box) -> tuple[float, np.ndarray]:
 
     h = 0.5 / sol.scene.n
     simplex = np.array([start, start + [h, 0.0], start + [0.0, h]])
+    from scipy.optimize import minimize  # lazily: 0.2 s of every CLI start otherwise
+
     res = minimize(
         f,
         start,
@@ -105,6 +105,8 @@ def stagnation_point(sol, start) -> np.ndarray:
         return np.array([u[0], v[0]])
 
     start = np.asarray(start, float)
+    from scipy.optimize import root
+
     r = root(vel, start, method="hybr", options={"xtol": 1e-12})
     # accept only a root near the start and off the walls (the walls are no-slip: u = 0)
     near = np.linalg.norm(r.x - start) <= 4.0 / sol.scene.n
@@ -175,6 +177,8 @@ def centreline_extrema(sol) -> dict:
         vals = sign * sol.evaluate(pts)[comp]
         k = int(np.argmin(vals))
         lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
+        from scipy.optimize import minimize_scalar
+
         r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         return {"value": sign * float(r.fun), ("y" if fixed_axis == 0 else "x"): float(r.x)}
 
