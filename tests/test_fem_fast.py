@@ -151,3 +151,22 @@ def test_spaces_are_skfems(grading):
         assert np.array_equal(space.element_dofs, basis.element_dofs)
         assert space.N == basis.N and space.Nbfun == basis.Nbfun
         np.testing.assert_allclose(space.doflocs, basis.doflocs, rtol=0, atol=1e-15)
+
+
+def test_vtu_reads_back(tmp_path):
+    """The directly written VTU (raw appended binary) reads back bit for bit with meshio:
+    points, triangles and the vertex fields."""
+    meshio = pytest.importorskip("meshio")
+    from isph_verify.fem import post, record
+
+    sol = solve_stokes(8, grading=0.3, solver="direct")
+    path = record.write_vtu(tmp_path / "f.vtu", sol)
+    m = meshio.read(path)
+    nv = sol.mesh.p.shape[1]
+    assert np.array_equal(m.points, np.column_stack((sol.mesh.p.T, np.zeros(nv))))
+    assert np.array_equal(m.cells_dict["triangle"], sol.mesh.t.T)
+    want = np.column_stack((sol.u[:nv], sol.v[:nv], np.zeros(nv)))
+    assert np.array_equal(m.point_data["velocity"], want)
+    assert np.array_equal(m.point_data["p"], sol.p)
+    assert np.array_equal(m.point_data["psi"], post.stream_function(sol)[:nv])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.vtu"]  # no temp file left

@@ -337,10 +337,10 @@ def test_cli_reference_writes_contract(tmp_path, capsys):
     assert rec["timings"]["total_s"] > 0 and rec["dofs"] == 2 * 17**2 + 9**2
     with np.load(out.with_suffix(".npz")) as z:
         assert z["grid_u"].shape == (11, 11) and z["u"].shape == (81,)
-    # the VTU is written exactly when meshio (optional, not a dependency) is importable
-    import importlib.util
-
-    assert out.with_suffix(".vtu").is_file() == (importlib.util.find_spec("meshio") is not None)
+    # the VTU is written directly (no meshio needed); its content: tests/test_fem_fast.py
+    assert (
+        out.with_suffix(".vtu").is_file() and rec["fields"]["vtu"] == out.with_suffix(".vtu").name
+    )
 
 
 @pytest.mark.parametrize(

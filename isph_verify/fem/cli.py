@@ -7,8 +7,8 @@ keep their defaults with it, and its own options (--n-poles, --degree) are refus
 
 Writes ``OUT`` (JSON: scene, psi_min, vortex centre, centreline and bottom-wall records,
 sizes, iterations, timings, provenance), ``OUT`` with suffix ``.npz`` (mesh and nodal fields,
-plus the P2 dof vectors to rebuild the interpolants) and, when meshio is importable,
-``.vtu`` for ParaView. Every parameter is validated before any work starts, so bad input
+plus the P2 dof vectors to rebuild the interpolants) and, unless ``--no-vtu``, ``.vtu``
+for ParaView. Every parameter is validated before any work starts, so bad input
 leaves no file behind.
 """
 

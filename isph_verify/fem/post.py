@@ -23,7 +23,7 @@ import scipy.sparse.linalg as spla
 
 from ..fields import LINE_POINTS, centreline_record
 from . import assembly
-from .stokes import SolverError, velocity_preconditioner
+from .stokes import SolverError, one_blas_thread, velocity_preconditioner
 
 __all__ = ["centreline_record", "summary"]
 
@@ -49,7 +49,8 @@ def stream_function(sol) -> np.ndarray:
     # 1e-10: the corner-singular vorticity load spans many decades and CG stagnates a
     # little below 1e-10 (relative residual) from rounding on the finest meshes; this is
     # far below the discretisation error of psi (> 1e-8 relative at n = 256).
-    x, info = spla.cg(sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=m, callback=tick)
+    with one_blas_thread():
+        x, info = spla.cg(sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=m, callback=tick)
     res = np.linalg.norm(rhs - sol.laplacian @ x) / np.linalg.norm(rhs)
     if info != 0 or not res <= 1e-9:
         raise SolverError(
@@ -197,7 +198,8 @@ def recovered_dpdy(sol) -> np.ndarray:
     load = assembly.p1_gradient_load(sol.mesh, sol.p, 1)
     # the P1 mass matrix is spectrally equivalent to its diagonal (condition number < 4 on
     # shape-regular meshes, the graded ones included), so Jacobi-CG needs ~20 iterations
-    g, info = spla.cg(mass, load, rtol=1e-12, maxiter=500, M=sp.diags(1.0 / mass.diagonal()))
+    with one_blas_thread():
+        g, info = spla.cg(mass, load, rtol=1e-12, maxiter=500, M=sp.diags(1.0 / mass.diagonal()))
     if info != 0:
         raise SolverError("bottom wall: CG on the P1 mass matrix did not converge")
     sol._cache["dpdy"] = g

@@ -60,30 +60,56 @@ def reference_record(sol, grid: int = 0) -> tuple[dict, dict]:
     return rec, arrays
 
 
-def write_vtu(path: Path, sol) -> Path | None:
-    """Vertex fields on the triangles for ParaView (atomic: temp file, then rename)."""
-    try:
-        import meshio
-    except ImportError:
-        return None
+def write_vtu(path: Path, sol) -> Path:
+    """Vertex fields on the triangles for ParaView (atomic: temp file, then rename).
+
+    Written directly as VTK XML with raw appended binary data (no meshio: importing it and
+    zlib-compressing through it took 0.5 s of the 5 s reference at n = 256; the file is
+    uncompressed, 10 MB there). Read back by meshio and ParaView like meshio's own.
+    """
     nv = sol.mesh.p.shape[1]
     psi = post.stream_function(sol)
-    pts = np.column_stack((sol.mesh.p.T, np.zeros(nv)))
-    mesh = meshio.Mesh(
-        pts,
-        [("triangle", sol.mesh.t.T)],
-        point_data={
-            "velocity": np.column_stack((sol.u[:nv], sol.v[:nv], np.zeros(nv))),
-            "p": sol.p,
-            "psi": psi[:nv],
-        },
+    z = np.zeros(nv)
+    tri = np.ascontiguousarray(sol.mesh.t.T, dtype="<i8")
+    arrays = [
+        ("Points", "Float64", 3, np.column_stack((sol.mesh.p.T, z))),
+        ("connectivity", "Int64", 1, tri),
+        ("offsets", "Int64", 1, 3 * np.arange(1, len(tri) + 1)),
+        ("types", "UInt8", 1, np.full(len(tri), 5)),  # VTK_TRIANGLE
+        ("velocity", "Float64", 3, np.column_stack((sol.u[:nv], sol.v[:nv], z))),
+        ("p", "Float64", 1, sol.p),
+        ("psi", "Float64", 1, psi[:nv]),
+    ]
+    dtypes = {"Float64": "<f8", "Int64": "<i8", "UInt8": "u1"}
+    tags, blobs, offset = {}, [], 0
+    for name, kind, comps, a in arrays:
+        data = np.ascontiguousarray(a, dtype=dtypes[kind]).tobytes()
+        blob = np.uint64(len(data)).astype("<u8").tobytes() + data
+        attr = "" if name == "Points" else f' Name="{name}"'
+        attr += f' NumberOfComponents="{comps}"' if comps > 1 else ""  # scalars: the default
+        tags[name] = f'<DataArray type="{kind}"{attr} format="appended" offset="{offset}"/>'
+
+        blobs.append(blob)
+        offset += len(blob)
+    head = (
+        '<?xml version="1.0"?>\n'
+        '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
+        'header_type="UInt64">\n<UnstructuredGrid>\n'
+        f'<Piece NumberOfPoints="{nv}" NumberOfCells="{len(tri)}">\n'
+        f"<Points>{tags['Points']}</Points>\n"
+        f"<Cells>{tags['connectivity']}{tags['offsets']}{tags['types']}</Cells>\n"
+        f"<PointData>{tags['velocity']}{tags['p']}{tags['psi']}</PointData>\n"
+        '</Piece>\n</UnstructuredGrid>\n<AppendedData encoding="raw">\n_'
     )
     fd, tmp = tempfile.mkstemp(
         dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".vtu"
     )
-    os.close(fd)
     try:
-        meshio.write(tmp, mesh, file_format="vtu")
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(head.encode())
+            for blob in blobs:
+                fh.write(blob)
+            fh.write(b"\n</AppendedData>\n</VTKFile>\n")
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -340,7 +340,8 @@ def solve_stokes(
         x, iterations = _solve_direct(kmat, rhs, 2 * ni), None
     else:
         prec = velocity_preconditioner(scene, lii, mesh, interior)
-        x, iterations = _solve_minres(kmat, rhs, prec, mp, ni, scene)
+        with one_blas_thread():
+            x, iterations = _solve_minres(kmat, rhs, prec, mp, ni, scene)
         cache["velocity_preconditioner"] = prec
     residual = float(np.linalg.norm(rhs - kmat @ x) / np.linalg.norm(rhs))
     timings["solve_s"] = time.perf_counter() - t
@@ -353,6 +354,21 @@ def solve_stokes(
     return StokesSolution(
         scene, mesh, basis, pbasis, u, v, p, iterations, residual, timings, interior, lii, mp, cache
     )
+
+
+def one_blas_thread():
+    """One BLAS thread for the Krylov loops: their dots and norms are memory bound, and on
+    a shared machine a busy core stalls every spinning BLAS thread (measured here: the
+    recovered-gradient CG 1.0 s with two threads, 0.07 s with one, on a loaded 2-core
+    machine). The command line already sets OPENBLAS_NUM_THREADS=1; this covers library
+    use. The same as ``isph.steady._one_blas_thread`` (via threadpoolctl, if installed)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        from contextlib import nullcontext
+
+        return nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def velocity_preconditioner(scene: FemSetup, lii: sp.csr_matrix, mesh, interior: np.ndarray):
