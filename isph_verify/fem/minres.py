@@ -3,11 +3,11 @@
 The recurrences, scalar for scalar, and the stagnation tests are those of
 ``scipy.sparse.linalg.minres`` (SciPy 1.17, ``rtol`` = machine epsilon, ``shift`` = 0), so
 the iterates are SciPy's up to the rounding of the vector updates, which are done in place
-here: SciPy allocates about a dozen temporaries of the system size per iteration (10 ms of
-the ~45 ms an iteration takes at n = 256). What differs is the stopping test, which is
-the caller's: ``stop(x, k, estimate)`` is offered every iterate with the free estimate
-``||r_k||_{M^-1} / ||b||_{M^-1}`` (``phibar / beta1``) and returns True to stop, so the
-caller can test the true residual only when it may have converged.
+here (BLAS axpy): SciPy makes about a dozen passes with temporaries of the system size per
+iteration, ~10 ms of the ~45 ms an iteration took at n = 256. What differs is the stopping
+test, which is the caller's: ``stop(x, k, estimate)`` is offered every iterate with the
+free estimate ``||r_k||_{M^-1} / ||b||_{M^-1}`` (``phibar / beta1``) and returns True to
+stop, so the caller can test the true residual only when it may have converged.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ def minres(matvec, psolve, b: np.ndarray, maxiter: int, stop: Callable) -> tuple
     Returns ``(x, iterations, reason)``, reason ``"stop"`` (``stop`` returned True),
     ``"maxiter"`` or ``STAGNATED``.
     """
+    from scipy.linalg.blas import daxpy as axpy  # y += a x in one pass, in place
+
     eps = np.finfo(np.float64).eps
     x = np.zeros_like(b)
     r1 = b.copy()
@@ -40,16 +42,14 @@ def minres(matvec, psolve, b: np.ndarray, maxiter: int, stop: Callable) -> tuple
     tnorm2, gmax, gmin, cs, sn = 0.0, 0.0, np.finfo(np.float64).max, -1.0, 0.0
     w, w2 = np.zeros_like(b), np.zeros_like(b)
     r2 = r1
-    tmp = np.empty_like(b)
+    v = np.empty_like(b)
     for itn in range(1, maxiter + 1):
-        v = y * (1.0 / beta)
+        np.multiply(y, 1.0 / beta, out=v)
         y = matvec(v)
         if itn >= 2:
-            np.multiply(r1, beta / oldb, out=tmp)
-            y -= tmp
+            axpy(r1, y, a=-beta / oldb)
         alfa = float(np.inner(v, y))
-        np.multiply(r2, alfa / beta, out=tmp)
-        y -= tmp
+        axpy(r2, y, a=-alfa / beta)
         r1, r2 = r2, y
         y = psolve(r2)
         oldb, beta = beta, float(np.inner(r2, y))
@@ -70,14 +70,12 @@ def minres(matvec, psolve, b: np.ndarray, maxiter: int, stop: Callable) -> tuple
         phi, phibar = cs * phibar, sn * phibar
         # w_k = (v - oldeps w_{k-2} - delta w_{k-1}) / gamma, in the buffer of w_{k-2}
         w1, w2 = w2, w
-        w1 *= oldeps
-        np.subtract(v, w1, out=w1)
-        np.multiply(w2, delta, out=tmp)
-        w1 -= tmp
+        w1 *= -oldeps
+        w1 += v
+        axpy(w2, w1, a=-delta)
         w1 *= 1.0 / gamma
         w = w1
-        np.multiply(w, phi, out=tmp)
-        x += tmp
+        axpy(w, x, a=phi)
         if stop(x, itn, phibar / beta1):
             return x, itn, "stop"
         # SciPy's stagnation tests (rtol = eps)
