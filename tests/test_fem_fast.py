@@ -170,3 +170,15 @@ def test_vtu_reads_back(tmp_path):
     assert np.array_equal(m.point_data["p"], sol.p)
     assert np.array_equal(m.point_data["psi"], post.stream_function(sol)[:nv])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.vtu"]  # no temp file left
+
+
+def test_previous_preconditioner_still_agrees():
+    """``amg="p1_refined"`` (the Ruge-Stuben V-cycle used before issue 18) and the default
+    fast diagonalisation solve the same system to the same true residual, so their fields
+    differ by the algebraic error (measured 4e-8 in u, v at n = 16, graded; asserted 10x
+    the tolerance) and the default needs fewer iterations (measured 65 vs 76)."""
+    new = solve_stokes(16, grading=0.3)
+    old = solve_stokes(16, grading=0.3, amg="p1_refined")
+    assert new.residual <= 1e-8 and old.residual <= 1e-8
+    assert np.abs(new.u - old.u).max() < 1e-7 and np.abs(new.v - old.v).max() < 1e-7
+    assert new.iterations < old.iterations

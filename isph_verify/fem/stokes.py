@@ -8,9 +8,10 @@ Why these choices
 -----------------
 * The two velocity components share one scalar P2 space and, because every wall is a
   Dirichlet wall for both, the same interior dofs. So the vector Laplacian is
-  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (skfem), preconditioned
-  by one operator, reused for u, v and for the stream function. This is Taylor-Hood
-  exactly as ``ElementVector(ElementTriP2())`` x ``ElementTriP1()``, only stored block-wise.
+  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (``assembly``, exact
+  closed-form element integrals; skfem numbers the dofs), preconditioned by one operator,
+  reused for u, v and for the stream function. This is Taylor-Hood exactly as skfem's
+  ``ElementVector(ElementTriP2())`` x ``ElementTriP1()``, only stored block-wise.
   The interior dofs are numbered row by row on their tensor grid (``tensor_dofs``), and the
   assembled rounding noise of the exact zeros of right triangles is dropped
   (``_drop_rounding_zeros``: 45 % of the entries, the products with K twice as fast).
@@ -28,10 +29,14 @@ Why these choices
   singular but consistent system is solved without a pin: the preconditioner projects the
   constant out of the pressure, so the iterates stay in the complement of the null space
   (see ``_solve_minres``); the pressure is shifted to zero mean afterwards.
-  A Krylov solve that misses its tolerance raises ``SolverError``; it never returns a
-  silently wrong field. Until isph-verify's issue 18 the velocity blocks were one
-  Ruge-Stuben V-cycle on A (``amg="p1_refined"``, still available): 66 iterations at
-  n = 256 and ~2.5x the time; the converged fields agree to the solver tolerance.
+  MINRES is ``minres.minres`` (SciPy's recurrences, in place; the true residual is tested
+  where the free estimate says it may have converged). A Krylov solve that misses its
+  tolerance raises ``SolverError``; it never returns a silently wrong field. Until
+  issue 18 the velocity blocks were one Ruge-Stuben V-cycle on A (``amg="p1_refined"``,
+  still available): 66 iterations at n = 256 (60 now) at ~3x the cost per iteration. Both
+  meet the same true-residual tolerance; measured against a solve to 3e-12 at n = 256,
+  the algebraic error in u, v is 4.5e-8 now and 4.0e-8 before (max norm, largest at the
+  dofs next to the bottom corners, where the fields are ~1e-5).
 * Lid corners: the velocity jumps from (1, 0) to 0 at (0, 1) and (1, 1), so the nodal
   interpolation of the boundary data must decide where the corner node belongs:
   ``corner="static"`` (to the no-slip walls, default) or ``corner="lid"``. The
