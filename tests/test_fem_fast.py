@@ -182,3 +182,19 @@ def test_previous_preconditioner_still_agrees():
     assert new.residual <= 1e-8 and old.residual <= 1e-8
     assert np.abs(new.u - old.u).max() < 1e-7 and np.abs(new.v - old.v).max() < 1e-7
     assert new.iterations < old.iterations
+
+
+def test_assemble_keeps_its_contract():
+    """``stokes.assemble`` (used by verify.mms) still returns skfem bases and L, Bx, By, M_p
+    in skfem's numbering, equal to skfem's own assembly up to the dropped rounding noise."""
+    from isph_verify.fem.stokes import assemble
+
+    mesh = cavity_mesh(6, 0.4)
+    basis, pbasis, lap, bx, by, mp = assemble(mesh)
+    assert isinstance(basis, Basis) and isinstance(pbasis, Basis)
+    assert basis.N == lap.shape[0] == bx.shape[1] and pbasis.N == bx.shape[0] == len(mp)
+    want = asm(_laplace, basis).toarray()
+    assert np.abs(lap.toarray() - want).max() <= 1e-13 * np.abs(want).max()
+    want = asm(_minus_ddx, basis, pbasis).toarray()
+    assert np.abs(bx.toarray() - want).max() <= 1e-13 * np.abs(want).max()
+    np.testing.assert_allclose(mp, np.asarray(asm(_mass, pbasis).sum(axis=1)).ravel(), rtol=1e-14)

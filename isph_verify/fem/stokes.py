@@ -52,7 +52,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from skfem import Basis, BilinearForm, ElementTriP1, asm
+from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
 from skfem.helpers import dot, grad
 
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
@@ -266,9 +266,20 @@ def _drop_rounding_zeros(m: sp.csr_matrix, rel: float = 1e-12) -> sp.csr_matrix:
 
 
 def assemble(mesh):
-    """The scalar P2 and the P1 pressure spaces (``spaces``) and the lumped P1 mass."""
-    basis, pbasis = lagrange_spaces(mesh)
-    return basis, pbasis, assembly.lumped_p1_mass(mesh)
+    """skfem P2 and P1 bases, the scalar P2 Laplacian, the two P1 x P2 divergence blocks
+    -(q, d/dx_k .) and the lumped P1 mass, in skfem's numbering: for callers that build
+    their own systems (``verify.mms``). ``solve_stokes`` itself needs no skfem ``Basis``
+    (``spaces``) and assembles K on its interior dofs directly (``saddle_point``); the
+    integrals are the same exact closed forms (``assembly``)."""
+    basis = Basis(mesh, ElementTriP2(), intorder=2)
+    pbasis = basis.with_element(ElementTriP1())
+    dofs, n_p = basis.element_dofs, mesh.p.shape[1]
+    lap = _drop_rounding_zeros(assembly.p2_laplacian(mesh, dofs, basis.N))
+    bx, by = (
+        -_drop_rounding_zeros(d)
+        for d in assembly.p1_p2_derivatives(mesh, mesh.t, dofs, n_p, basis.N)
+    )
+    return basis, pbasis, lap, bx, by, assembly.lumped_p1_mass(mesh)
 
 
 def saddle_point(mesh, basis: Space, interior: np.ndarray, bdofs: np.ndarray, ub: np.ndarray):
@@ -330,7 +341,8 @@ def solve_stokes(
     timings["mesh_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
-    basis, pbasis, mp = assemble(mesh)
+    basis, pbasis = lagrange_spaces(mesh)
+    mp = assembly.lumped_p1_mass(mesh)
     grid = tensor_dofs(basis, scene.n, scene.grading)
     interior = grid[1:-1, 1:-1].ravel()  # row-major on the tensor grid (fast_diagonalisation)
     ring = np.concatenate((grid[0], grid[-1], grid[1:-1, 0], grid[1:-1, -1]))
