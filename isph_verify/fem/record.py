@@ -17,8 +17,8 @@ from . import post
 
 def memory_estimate_gb(n: int) -> float:
     """Peak memory of a reference solve with n x n cells, growing with the number of dofs
-    (n^2): measured (whole process, interpreter included) 0.13, 0.40 and 1.10 GB at
-    n = 128, 256 and 512; the model is exact at 256 and 5 % above at 512."""
+    (n^2): measured (whole process, interpreter included; ``bench``) 0.13, 0.31 and 1.05 GB
+    at n = 128, 256 and 512; the model stays above them (0.21, 0.40, 1.15 GB)."""
     return 0.15 + 0.25 * (n / 256.0) ** 2
 
 
