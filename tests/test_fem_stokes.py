@@ -264,10 +264,10 @@ def test_direct_and_minres_agree():
 
 @pytest.mark.verification
 def test_minres_iterations_flat(static_series):
-    """Block-diagonal AMG / pressure-mass preconditioning is h-independent (the mass matrix
-    is spectrally equivalent to the Schur complement for inf-sup stable Taylor-Hood, one
-    V-cycle to L), so the counts stay flat: measured 74, 70, 68 for n = 16, 32, 64 (and 66
-    at 128, 256). Asserted max/min < 1.5, the margin for AMG coarsening differences."""
+    """Block-diagonal refined-P1 / pressure-mass preconditioning is h-independent (the mass
+    matrix is spectrally equivalent to the Schur complement for inf-sup stable Taylor-Hood,
+    the refined P1 Laplacian to L), so the counts stay flat: measured 66, 68, 64 for
+    n = 16, 32, 64 (and 60 at 128, 256). Asserted max/min < 1.5."""
     its = [static_series[n].iterations for n in (16, 32, 64)]
     print("\nMINRES iterations n = 16, 32, 64:", its)
     assert max(its) / min(its) < 1.5
@@ -337,10 +337,10 @@ def test_cli_reference_writes_contract(tmp_path, capsys):
     assert rec["timings"]["total_s"] > 0 and rec["dofs"] == 2 * 17**2 + 9**2
     with np.load(out.with_suffix(".npz")) as z:
         assert z["grid_u"].shape == (11, 11) and z["u"].shape == (81,)
-    # the VTU is written exactly when meshio (optional, not a dependency) is importable
-    import importlib.util
-
-    assert out.with_suffix(".vtu").is_file() == (importlib.util.find_spec("meshio") is not None)
+    # the VTU is written directly (no meshio needed); its content: tests/test_fem_fast.py
+    assert (
+        out.with_suffix(".vtu").is_file() and rec["fields"]["vtu"] == out.with_suffix(".vtu").name
+    )
 
 
 @pytest.mark.parametrize(

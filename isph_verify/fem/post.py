@@ -5,7 +5,7 @@ so they converge with the discretisation rather than with the node spacing.
 
 * Stream function: u = dpsi/dy, v = -dpsi/dx, hence -lap psi = dv/dx - du/dy (the vorticity)
   with psi = 0 on the walls; one P2 Poisson solve with the velocity Laplacian already
-  assembled (AMG-preconditioned CG). psi < 0 in the primary (clockwise) vortex.
+  assembled (CG preconditioned like the velocity blocks). psi < 0 in the primary (clockwise) vortex.
 * Vortex strength: the extremal P2 dof, then a Nelder-Mead search on the interpolant (a
   piecewise quadratic; its extremum is generally inside an element, off the dofs).
   Vortex centre: the stagnation point u_h = v_h = 0 next to it (see ``stagnation_point``).
@@ -20,43 +20,27 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.optimize import minimize, minimize_scalar
-from scipy.optimize import root
-from skfem import Basis, BilinearForm, ElementTriP2, LinearForm, asm
 
 from ..fields import LINE_POINTS, centreline_record
-from .stokes import SolverError, velocity_amg
+from . import assembly
+from .stokes import SolverError, one_blas_thread, velocity_preconditioner
 
 __all__ = ["centreline_record", "summary"]
-
-
-@LinearForm
-def _vorticity_load(q, w):
-    return (w["v"].grad[0] - w["u"].grad[1]) * q
-
-
-@LinearForm
-def _dpdy_load(q, w):
-    return w["p"].grad[1] * q
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
 
 
 def stream_function(sol) -> np.ndarray:
     """P2 dofs of psi (cached on the solution)."""
     if "psi" in sol._cache:
         return sol._cache["psi"]
-    # vorticity (P1, discontinuous) x P2 test function: degree 3 integrand
-    qb = Basis(sol.mesh, ElementTriP2(), intorder=4)
-    load = asm(_vorticity_load, qb, u=qb.interpolate(sol.u), v=qb.interpolate(sol.v))
+    # vorticity (P1, discontinuous) x P2 test function: degree 3, integrated exactly
+    load = assembly.p2_vorticity_load(sol.mesh, sol.basis.element_dofs, sol.u, sol.v)
     rhs = load[sol.interior]
-    ml = sol._cache.get("amg")
-    if ml is None:
-        ml = velocity_amg(sol.laplacian, "p1_refined", sol.mesh, sol.interior)
-        sol._cache["amg"] = ml
+    prec = sol._cache.get("velocity_preconditioner")
+    if prec is None:  # the direct solver builds none
+        prec = velocity_preconditioner(sol.scene, sol.laplacian, sol.mesh, sol.interior)
+        sol._cache["velocity_preconditioner"] = prec
+    ni = len(rhs)
+    m = spla.LinearOperator((ni, ni), matvec=lambda r: prec(r.reshape(1, ni)).ravel())
     count = [0]
 
     def tick(_):
@@ -65,9 +49,8 @@ def stream_function(sol) -> np.ndarray:
     # 1e-10: the corner-singular vorticity load spans many decades and CG stagnates a
     # little below 1e-10 (relative residual) from rounding on the finest meshes; this is
     # far below the discretisation error of psi (> 1e-8 relative at n = 256).
-    x, info = spla.cg(
-        sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=ml.aspreconditioner(cycle="V"), callback=tick
-    )
+    with one_blas_thread():
+        x, info = spla.cg(sol.laplacian, rhs, rtol=1e-10, maxiter=500, M=m, callback=tick)
     res = np.linalg.norm(rhs - sol.laplacian @ x) / np.linalg.norm(rhs)
     if info != 0 or not res <= 1e-9:
         raise SolverError(
@@ -83,7 +66,7 @@ def stream_function(sol) -> np.ndarray:
 
 def psi_at(sol, points) -> np.ndarray:
     """Stream function at points of shape (N, 2)."""
-    return sol.probes(sol.basis, points) @ stream_function(sol)
+    return sol.interpolate(sol.basis, points, stream_function(sol))[0]
 
 
 def _refine_extremum(sol, start, sign: float, box) -> tuple[float, np.ndarray]:
@@ -93,10 +76,12 @@ def _refine_extremum(sol, start, sign: float, box) -> tuple[float, np.ndarray]:
 
     def f(z):
         z = np.clip(z, lo, hi)
-        return sign * float((sol.probes(sol.basis, z[None, :]) @ psi)[0])
+        return sign * float(sol.interpolate(sol.basis, z[None, :], psi)[0][0])
 
     h = 0.5 / sol.scene.n
     simplex = np.array([start, start + [h, 0.0], start + [0.0, h]])
+    from scipy.optimize import minimize  # lazily: 0.2 s of every CLI start otherwise
+
     res = minimize(
         f,
         start,
@@ -121,6 +106,8 @@ def stagnation_point(sol, start) -> np.ndarray:
         return np.array([u[0], v[0]])
 
     start = np.asarray(start, float)
+    from scipy.optimize import root
+
     r = root(vel, start, method="hybr", options={"xtol": 1e-12})
     # accept only a root near the start and off the walls (the walls are no-slip: u = 0)
     near = np.linalg.norm(r.x - start) <= 4.0 / sol.scene.n
@@ -191,6 +178,8 @@ def centreline_extrema(sol) -> dict:
         vals = sign * sol.evaluate(pts)[comp]
         k = int(np.argmin(vals))
         lo, hi = s[max(k - 1, 0)], s[min(k + 1, len(s) - 1)]
+        from scipy.optimize import minimize_scalar
+
         r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         return {"value": sign * float(r.fun), ("y" if fixed_axis == 0 else "x"): float(r.x)}
 
@@ -205,12 +194,12 @@ def recovered_dpdy(sol) -> np.ndarray:
     """P1 dofs of the L2 projection of dp_h/dy onto continuous P1 (cached)."""
     if "dpdy" in sol._cache:
         return sol._cache["dpdy"]
-    pb = sol.pbasis  # degree-2 quadrature: exact for P1 x P1 and P0 x P1
-    mass = asm(_mass, pb).tocsr()
-    load = asm(_dpdy_load, pb, p=pb.interpolate(sol.p))
+    mass = assembly.p1_mass(sol.mesh)
+    load = assembly.p1_gradient_load(sol.mesh, sol.p, 1)
     # the P1 mass matrix is spectrally equivalent to its diagonal (condition number < 4 on
     # shape-regular meshes, the graded ones included), so Jacobi-CG needs ~20 iterations
-    g, info = spla.cg(mass, load, rtol=1e-12, maxiter=500, M=sp.diags(1.0 / mass.diagonal()))
+    with one_blas_thread():
+        g, info = spla.cg(mass, load, rtol=1e-12, maxiter=500, M=sp.diags(1.0 / mass.diagonal()))
     if info != 0:
         raise SolverError("bottom wall: CG on the P1 mass matrix did not converge")
     sol._cache["dpdy"] = g
@@ -220,7 +209,7 @@ def recovered_dpdy(sol) -> np.ndarray:
 def bottom_wall(sol, count: int = LINE_POINTS) -> dict:
     """dp/dy on y = 0 at ``count`` equally spaced x (recovered gradient, see module doc)."""
     pts = line_points(0.0, 1, count)
-    g = sol.probes(sol.pbasis, pts) @ recovered_dpdy(sol)
+    (g,) = sol.interpolate(sol.pbasis, pts, recovered_dpdy(sol))
     return {
         "x": pts[:, 0].tolist(),
         "dpdy": g.tolist(),

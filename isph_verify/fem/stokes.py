@@ -8,24 +8,35 @@ Why these choices
 -----------------
 * The two velocity components share one scalar P2 space and, because every wall is a
   Dirichlet wall for both, the same interior dofs. So the vector Laplacian is
-  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (skfem), factorised or
-  AMG-coarsened once, reused for u, v and for the stream function. This is Taylor-Hood
-  exactly as ``ElementVector(ElementTriP2())`` x ``ElementTriP1()``, only stored block-wise.
+  blockdiag(L, L) for ONE scalar P2 Laplacian L: assembled once (``assembly``, exact
+  closed-form element integrals; skfem numbers the dofs), preconditioned by one operator,
+  reused for u, v and for the stream function. This is Taylor-Hood exactly as skfem's
+  ``ElementVector(ElementTriP2())`` x ``ElementTriP1()``, only stored block-wise.
+  The interior dofs are numbered row by row on their tensor grid (``tensor_dofs``), and the
+  assembled rounding noise of the exact zeros of right triangles is dropped
+  (``_drop_rounding_zeros``: 45 % of the entries, the products with K twice as fast).
 * Saddle point  K = [[L, 0, Bx^T], [0, L, By^T], [Bx, By, 0]],  B = -(q, div .), symmetric
   and indefinite. The constant pressure spans its null space; the right-hand side is
   consistent because u . n = 0 on every wall.
 * ``solver="direct"``: SuperLU on K with one pressure dof pinned (a sparse gauge; a
   zero-mean constraint row would be dense), then the pressure is shifted to zero mean.
 * ``solver="minres"``: MINRES with the block-diagonal SPD preconditioner
-  blockdiag(AMG, AMG, diag(M_p)^-1): one AMG V-cycle (built on a spectrally equivalent P1
-  matrix, see ``velocity_amg``) approximates L^-1 for each component and the lumped P1
-  pressure mass matrix is spectrally equivalent to the Schur complement B L^-1 B^T for
-  inf-sup stable pairs, so the iteration count is bounded independently of h. The
+  blockdiag(A^-1, A^-1, diag(M_p)^-1): A is the P1 Laplacian of the once refined mesh, a
+  matrix spectrally equivalent to L on the same nodes, inverted exactly by fast
+  diagonalisation (``velocity_preconditioner``), and the lumped P1 pressure mass matrix
+  is spectrally equivalent to the Schur complement B L^-1 B^T for inf-sup stable pairs,
+  so the iteration count is bounded independently of h (60-68 for n = 16 ... 256). The
   singular but consistent system is solved without a pin: the preconditioner projects the
   constant out of the pressure, so the iterates stay in the complement of the null space
   (see ``_solve_minres``); the pressure is shifted to zero mean afterwards.
-  A Krylov solve that misses its tolerance raises ``SolverError``; it never returns a
-  silently wrong field.
+  MINRES is ``minres.minres`` (SciPy's recurrences, in place; the true residual is tested
+  where the free estimate says it may have converged). A Krylov solve that misses its
+  tolerance raises ``SolverError``; it never returns a silently wrong field. Until
+  issue 18 the velocity blocks were one Ruge-Stuben V-cycle on A (``amg="p1_refined"``,
+  still available): 66 iterations at n = 256 (60 now) at ~3x the cost per iteration. Both
+  meet the same true-residual tolerance; measured against a solve to 3e-12 at n = 256,
+  the algebraic error in u, v is 4.5e-8 now and 4.0e-8 before (max norm, largest at the
+  dofs next to the bottom corners, where the fields are ~1e-5).
 * Lid corners: the velocity jumps from (1, 0) to 0 at (0, 1) and (1, 1), so the nodal
   interpolation of the boundary data must decide where the corner node belongs:
   ``corner="static"`` (to the no-slip walls, default) or ``corner="lid"``. The
@@ -47,12 +58,16 @@ from skfem.helpers import dot, grad
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
 from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
+from . import assembly
+from .fast_diagonalisation import TensorLaplacianInverse, refined_line
+from .minres import minres
+from .spaces import Space, lagrange_spaces
 from .mesh import GRADING_RANGE, cavity_mesh, graded_coordinates, locate
 
 CORNERS = SCENE_CORNERS  # the scene's choice lists, defined once (isph_verify.scene)
 LIDS = LID_PROFILES
 SOLVERS = ("direct", "minres")
-AMGS = ("p1_refined", "ruge_stuben", "smoothed_aggregation")
+AMGS = ("fast_diagonalisation", "p1_refined", "ruge_stuben", "smoothed_aggregation")
 TOL_RANGE = (1e-14, 1e-2)
 N_RANGE = (2, 2048)
 DIRECT_MAX_N = 128
@@ -74,7 +89,7 @@ class FemSetup:
     grading: float = 0.0
     tol: float = 1e-8
     maxiter: int = 1000
-    amg: str = "p1_refined"
+    amg: str = "fast_diagonalisation"
     domain: tuple = ((0.0, 1.0), (0.0, 1.0))
     lid_velocity: tuple = (1.0, 0.0)
     nu: float = 1.0
@@ -93,7 +108,7 @@ def fem_setup(
     grading=0.0,
     tol=1e-8,
     maxiter=1000,
-    amg="p1_refined",
+    amg="fast_diagonalisation",
 ) -> FemSetup:
     """Validate the parameters (InputError naming the parameter and its valid range)."""
     return FemSetup(
@@ -118,21 +133,6 @@ def _laplace(u, v, w):
     return dot(grad(u), grad(v))
 
 
-@BilinearForm
-def _minus_ddx(u, q, w):
-    return -u.grad[0] * q
-
-
-@BilinearForm
-def _minus_ddy(u, q, w):
-    return -u.grad[1] * q
-
-
-@BilinearForm
-def _mass(u, v, w):
-    return u * v
-
-
 @dataclass
 class StokesSolution:
     """A solved cavity: P2 velocity dofs ``u``, ``v`` and P1 pressure dofs ``p`` on ``mesh``.
@@ -143,8 +143,8 @@ class StokesSolution:
 
     scene: FemSetup
     mesh: object
-    basis: Basis  # scalar P2 (both velocity components, stream function)
-    pbasis: Basis  # P1 pressure
+    basis: Space  # scalar P2 (both velocity components, stream function)
+    pbasis: Space  # P1 pressure
     u: np.ndarray
     v: np.ndarray
     p: np.ndarray
@@ -175,32 +175,49 @@ class StokesSolution:
         xs, ys = graded_coordinates(self.scene.n, self.scene.grading)
         return pts, locate(xs, ys, pts)
 
-    def probes(self, basis: Basis, points, derivative: int | None = None) -> sp.csr_matrix:
+    def _local(self, basis: Space, points, derivative: int | None = None):
+        """Element dofs (nbfun, N) of the triangle holding each point and the basis values
+        (or d/dx_k, k = derivative) there (closed-form shape functions, see ``assembly``)."""
+        pts, cells = self.locate(points)
+        if "geometry" not in self._cache:
+            self._cache["geometry"] = assembly.geometry(self.mesh)
+        inv = self._cache["geometry"][1][cells]  # (N, 2, 2): d xi_a / d x_k
+        d = pts - self.mesh.p[:, self.mesh.t[0, cells]]
+        xi = inv[:, 0, 0] * d[0] + inv[:, 0, 1] * d[1]
+        eta = inv[:, 1, 0] * d[0] + inv[:, 1, 1] * d[1]
+        vals, grads = assembly.shape_functions(basis.Nbfun, xi, eta)
+        if derivative is not None:
+            vals = grads[:, 0] * inv[:, 0, derivative] + grads[:, 1] * inv[:, 1, derivative]
+        return basis.element_dofs[:, cells], vals
+
+    def probes(self, basis: Space, points, derivative: int | None = None) -> sp.csr_matrix:
         """Sparse matrix mapping dofs of ``basis`` to values (or d/dx_k, k = derivative) at points.
 
         skfem's ``Basis.probes`` does the same with its generic element finder; ours uses the
         tensor structure (see ``mesh.locate``) and also gives first derivatives.
         """
-        pts, cells = self.locate(points)
-        ref = basis.mapping.invF(pts[:, :, None], tind=cells)
-        vals = []
-        for k in range(basis.Nbfun):
-            phi = basis.elem.gbasis(basis.mapping, ref, k, tind=cells)[0]
-            vals.append(np.asarray(phi) if derivative is None else phi.grad[derivative])
-        npts = pts.shape[1]
+        dofs, vals = self._local(basis, points, derivative)
+        npts = dofs.shape[1]
         rows = np.tile(np.arange(npts), basis.Nbfun)
-        cols = basis.element_dofs[:, cells].ravel()
-        return sp.csr_matrix((np.ravel(vals), (rows, cols)), shape=(npts, basis.N))
+        return sp.csr_matrix((vals.ravel(), (rows, dofs.ravel())), shape=(npts, basis.N))
+
+    def interpolate(self, basis: Space, points, *fields: np.ndarray) -> list[np.ndarray]:
+        """Each of ``fields`` (dof vectors of ``basis``) at ``points``: ``probes`` without
+        building the matrix (the post-processing's searches evaluate single points)."""
+        dofs, vals = self._local(basis, points)
+        return [np.einsum("kn,kn->n", vals, f[dofs]) for f in fields]
 
     def evaluate(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """u, v, p at ``points`` (array of shape (N, 2) inside [0, 1]^2)."""
-        pu = self.probes(self.basis, points)
-        return pu @ self.u, pu @ self.v, self.probes(self.pbasis, points) @ self.p
+        u, v = self.interpolate(self.basis, points, self.u, self.v)
+        (p,) = self.interpolate(self.pbasis, points, self.p)
+        return u, v, p
 
 
-def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, np.ndarray]:
-    """Boundary P2 dofs and the lid value of u there (v = 0 on every wall)."""
-    bdofs = basis.get_dofs().flatten()
+def boundary_velocity(basis, corner: str, lid: str, bdofs=None) -> tuple[np.ndarray, np.ndarray]:
+    """Boundary P2 dofs (default: an skfem ``Basis``'s ``get_dofs()``) and the lid value of u
+    there (v = 0 on every wall)."""
+    bdofs = basis.get_dofs().flatten() if bdofs is None else bdofs
     x, y = basis.doflocs[:, bdofs]
     top = y == 1.0  # exact: the mesh keeps y = 1 and midpoints of it
     ub = np.where(top, lid_profile(x, lid), 0.0)
@@ -209,19 +226,91 @@ def boundary_velocity(basis: Basis, corner: str, lid: str) -> tuple[np.ndarray, 
     return bdofs, ub
 
 
-def assemble(mesh):
-    """Scalar P2 Laplacian, the two P1 x P2 divergence blocks and the lumped P1 mass.
+def tensor_dofs(basis, n: int, grading: float) -> np.ndarray:
+    """P2 dof numbers on the (2n + 1) x (2n + 1) tensor grid of vertices and midpoints, [j, i].
 
-    Quadrature of degree 2 is exact for all three (grad P2 . grad P2 and P1 x grad P2 are
-    quadratics on straight triangles), half the points of skfem's default for P2.
+    Every cell contributes its four edges' midpoints and its centre (the midpoint of its one
+    diagonal), so the P2 dofs are exactly this grid (checked here); ordering the unknowns by
+    it lets ``fast_diagonalisation`` work on them in place, without a permutation.
     """
+    xf, yf = (refined_line(c) for c in graded_coordinates(n, grading))
+    x, y = basis.doflocs
+    i = np.searchsorted(0.5 * (xf[1:] + xf[:-1]), x)
+    j = np.searchsorted(0.5 * (yf[1:] + yf[:-1]), y)
+    grid = np.full((len(yf), len(xf)), -1, dtype=np.int64)
+    grid[j, i] = np.arange(basis.N)
+    if (grid < 0).any() or max(np.abs(xf[i] - x).max(), np.abs(yf[j] - y).max()) > 1e-12:
+        raise AssertionError("the P2 dofs are no longer the refined tensor grid")
+    return grid
+
+
+def _drop_rounding_zeros(m: sp.csr_matrix, rel: float = 1e-12) -> sp.csr_matrix:
+    """Remove entries below ``rel`` x their row's largest one.
+
+    On axis-aligned right triangles (every cell of ``cavity_mesh``, graded or not) the
+    couplings across a hypotenuse cancel exactly (cot 90 deg = 0): about 45 % of the P2
+    Laplacian and of the divergence blocks are such exact zeros, assembled as rounding
+    noise of ~1e-17 x the row. Dropping them makes the matrices more exact and each
+    product with K half as costly; a genuine entry is at least ~1e-3 x its row (cell
+    aspect ratios stay below ~40 for grading <= 0.95).
+    """
+    m = m.tocsr()
+    size = np.abs(m.data)
+    counts = np.diff(m.indptr)
+    full = counts > 0
+    big = np.zeros(m.shape[0])
+    big[full] = np.maximum.reduceat(size, m.indptr[:-1][full])
+    m.data[size <= rel * np.repeat(big, counts)] = 0.0
+    m.eliminate_zeros()
+    return m
+
+
+def assemble(mesh):
+    """skfem P2 and P1 bases, the scalar P2 Laplacian, the two P1 x P2 divergence blocks
+    -(q, d/dx_k .) and the lumped P1 mass, in skfem's numbering: for callers that build
+    their own systems (``verify.mms``). ``solve_stokes`` itself needs no skfem ``Basis``
+    (``spaces``) and assembles K on its interior dofs directly (``saddle_point``); the
+    integrals are the same exact closed forms (``assembly``)."""
     basis = Basis(mesh, ElementTriP2(), intorder=2)
     pbasis = basis.with_element(ElementTriP1())
-    lap = asm(_laplace, basis).tocsr()
-    bx = asm(_minus_ddx, basis, pbasis).tocsr()
-    by = asm(_minus_ddy, basis, pbasis).tocsr()
-    mp = np.asarray(asm(_mass, pbasis).sum(axis=1)).ravel()
-    return basis, pbasis, lap, bx, by, mp
+    dofs, n_p = basis.element_dofs, mesh.p.shape[1]
+    lap = _drop_rounding_zeros(assembly.p2_laplacian(mesh, dofs, basis.N))
+    bx, by = (
+        -_drop_rounding_zeros(d)
+        for d in assembly.p1_p2_derivatives(mesh, mesh.t, dofs, n_p, basis.N)
+    )
+    return basis, pbasis, lap, bx, by, assembly.lumped_p1_mass(mesh)
+
+
+def saddle_point(mesh, basis: Space, interior: np.ndarray, bdofs: np.ndarray, ub: np.ndarray):
+    """K (see the module docstring), its right-hand side and L, on the ``interior`` dofs.
+
+    The matrices are assembled numbered interior first (in the order of ``interior``), then
+    boundary (the order of ``bdofs``), so every block is a contiguous slice; u = ub on the
+    boundary dofs and v = 0 there are lifted into the right-hand side.
+    """
+    ni, n_p = len(interior), mesh.p.shape[1]
+    pos = np.empty(basis.N, dtype=np.int64)
+    pos[interior], pos[bdofs] = np.arange(ni), ni + np.arange(len(bdofs))
+    dofs = pos[basis.element_dofs]
+    lap = _drop_rounding_zeros(assembly.p2_laplacian(mesh, dofs, basis.N))
+    bx, by = (
+        -_drop_rounding_zeros(d)
+        for d in assembly.p1_p2_derivatives(mesh, mesh.t, dofs, n_p, basis.N)
+    )
+    lii, bxi, byi = lap[:ni, :ni], bx[:, :ni], by[:, :ni]
+    rhs = np.concatenate((-(lap[:ni, ni:] @ ub), np.zeros(ni), -(bx[:, ni:] @ ub)))
+    # hstack / vstack of CSR blocks are index concatenations (bmat goes through COO: 3x slower)
+    zero = sp.csr_matrix((ni, ni))
+    kmat = sp.vstack(
+        [
+            sp.hstack([lii, zero, bxi.T.tocsr()], format="csr"),
+            sp.hstack([zero, lii, byi.T.tocsr()], format="csr"),
+            sp.hstack([bxi, byi, sp.csr_matrix((n_p, n_p))], format="csr"),
+        ],
+        format="csr",
+    )
+    return kmat, rhs, lii
 
 
 def solve_stokes(
@@ -232,7 +321,7 @@ def solve_stokes(
     grading: float = 0.0,
     tol: float = 1e-8,
     maxiter: int = 1000,
-    amg: str = "p1_refined",
+    amg: str = "fast_diagonalisation",
 ) -> StokesSolution:
     """Solve the Stokes cavity on an n x n (optionally graded) mesh; see the module docstring.
 
@@ -252,16 +341,13 @@ def solve_stokes(
     timings["mesh_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
-    basis, pbasis, lap, bx, by, mp = assemble(mesh)
-    bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid)
-    interior = np.setdiff1d(np.arange(basis.N), bdofs)
-    lii = lap[interior][:, interior].tocsr()
-    bxi, byi = bx[:, interior].tocsr(), by[:, interior].tocsr()
-    # lifting: u = ub on the boundary dofs, v = 0 there
-    rhs = np.concatenate(
-        (-(lap[interior][:, bdofs] @ ub), np.zeros(len(interior)), -(bx[:, bdofs] @ ub))
-    )
-    kmat = sp.bmat([[lii, None, bxi.T], [None, lii, byi.T], [bxi, byi, None]], format="csr")
+    basis, pbasis = lagrange_spaces(mesh)
+    mp = assembly.lumped_p1_mass(mesh)
+    grid = tensor_dofs(basis, scene.n, scene.grading)
+    interior = grid[1:-1, 1:-1].ravel()  # row-major on the tensor grid (fast_diagonalisation)
+    ring = np.concatenate((grid[0], grid[-1], grid[1:-1, 0], grid[1:-1, -1]))
+    bdofs, ub = boundary_velocity(basis, scene.corner, scene.lid, ring)
+    kmat, rhs, lii = saddle_point(mesh, basis, interior, bdofs, ub)
     timings["assemble_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -270,8 +356,10 @@ def solve_stokes(
     if scene.solver == "direct":
         x, iterations = _solve_direct(kmat, rhs, 2 * ni), None
     else:
-        x, iterations, ml = _solve_minres(kmat, rhs, lii, mp, ni, scene, mesh, interior)
-        cache["amg"] = ml
+        prec = velocity_preconditioner(scene, lii, mesh, interior)
+        with one_blas_thread():
+            x, iterations = _solve_minres(kmat, rhs, prec, mp, ni, scene)
+        cache["velocity_preconditioner"] = prec
     residual = float(np.linalg.norm(rhs - kmat @ x) / np.linalg.norm(rhs))
     timings["solve_s"] = time.perf_counter() - t
 
@@ -285,17 +373,49 @@ def solve_stokes(
     )
 
 
-def velocity_amg(lii: sp.csr_matrix, kind: str, mesh, interior: np.ndarray):
-    """AMG hierarchy whose V-cycle stands in for L^-1 (velocity blocks, stream function).
+def one_blas_thread():
+    """One BLAS thread for the Krylov loops: their dots and norms are memory bound, and on
+    a shared machine a busy core stalls every spinning BLAS thread (measured here: the
+    recovered-gradient CG 1.0 s with two threads, 0.07 s with one, on a loaded 2-core
+    machine). The command line already sets OPENBLAS_NUM_THREADS=1; this covers library
+    use. The same as ``isph.steady._one_blas_thread`` (via threadpoolctl, if installed)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        from contextlib import nullcontext
 
-    ``"p1_refined"`` (default): classical Ruge-Stuben AMG on the P1 Laplacian of the once
+        return nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def velocity_preconditioner(scene: FemSetup, lii: sp.csr_matrix, mesh, interior: np.ndarray):
+    """R (shape (m, interior dofs)) -> an SPD approximation of L^-1 applied to each row.
+
+    The velocity blocks of the MINRES preconditioner and the stream-function CG use it.
+    ``"fast_diagonalisation"`` (default): the exact inverse of the P1 Laplacian of the once
+    refined mesh (``fast_diagonalisation``); its nodes are the P2 dofs and the two stiffness
+    matrices are spectrally equivalent with h-independent constants, so the MINRES counts
+    stay flat (60 at n = 256). Both velocity components in one call (two DSTs on a uniform
+    mesh) cost ~1/4 of two V-cycles of ``"p1_refined"`` (Ruge-Stuben AMG on the same P1
+    matrix, 66 iterations at n = 256, the default before issue 18) and need no set-up.
+    ``"ruge_stuben"`` / ``"smoothed_aggregation"``: pyamg on the P2 matrix itself.
+    """
+    if scene.amg == "fast_diagonalisation":
+        xf, yf = (refined_line(c) for c in graded_coordinates(scene.n, scene.grading))
+        return TensorLaplacianInverse(xf, yf).solve
+    cycle = velocity_amg(lii, scene.amg, mesh, interior).aspreconditioner(cycle="V")
+    return lambda r: np.stack([cycle @ row for row in np.atleast_2d(r)])
+
+
+def velocity_amg(lii: sp.csr_matrix, kind: str, mesh, interior: np.ndarray):
+    """pyamg hierarchy whose V-cycle stands in for L^-1 (the ``amg`` options but the default).
+
+    ``"p1_refined"``: classical Ruge-Stuben AMG on the P1 Laplacian of the once
     refined mesh. Its nodes are exactly the P2 dofs (skfem numbers the new midpoint nodes
-    like the P2 facet dofs; checked below) and the two stiffness matrices are spectrally
-    equivalent with h-independent constants, so MINRES counts stay flat; but the P1 matrix
-    has 5-point rows (on right isosceles triangles the diagonal couplings vanish) instead of
-    up to 19 and is an M-matrix, so its hierarchy is lighter
-    (operator complexity 2.2 vs 2.4) and one forward + one backward Gauss-Seidel sweep
-    (a symmetric V-cycle, as MINRES needs) suffices: ~40 % less time at n = 256.
+    like the P2 facet dofs; checked below) and the P1 matrix has 5-point rows (on right
+    isosceles triangles the diagonal couplings vanish) instead of up to 19 and is an
+    M-matrix, so its hierarchy is lighter (operator complexity 2.2 vs 2.4) and one forward
+    + one backward Gauss-Seidel sweep (a symmetric V-cycle, as MINRES needs) suffices.
     ``"ruge_stuben"`` / ``"smoothed_aggregation"``: pyamg directly on the P2 matrix.
     """
     import pyamg
@@ -326,60 +446,50 @@ def _solve_direct(kmat: sp.csr_matrix, rhs: np.ndarray, pin: int) -> np.ndarray:
     return x
 
 
-def _solve_minres(kmat, rhs, lii, mp, ni, scene: FemSetup, mesh, interior):
-    """Block-preconditioned MINRES; returns (x, iterations, AMG hierarchy)."""
-    ml = velocity_amg(lii, scene.amg, mesh, interior)
-    cycle = ml.aspreconditioner(cycle="V")
+def _solve_minres(kmat, rhs, prec, mp, ni, scene: FemSetup):
+    """Block-preconditioned MINRES (``prec``: see ``velocity_preconditioner``);
+    returns (x, iterations)."""
     inv_mp = 1.0 / mp
-
     area = mp.sum()
 
     def apply(r):
         # diag(M_p)^-1, then remove the M_p-weighted mean: P_p = M_p^-1 - 1 1^T / |Omega| is
         # symmetric positive semi-definite with null space M_p 1, so every Krylov iterate
         # keeps a zero-mean pressure and MINRES never sees the singular direction (left in,
-        # rounding lets it grow and SciPy stops early on its ill-conditioning test).
-        r = np.asarray(r).ravel()
-        zp = inv_mp * r[2 * ni :]
+        # rounding lets it grow and MINRES stops early on its ill-conditioning test).
+        z = np.empty_like(r)
+        z[: 2 * ni] = prec(r[: 2 * ni].reshape(2, ni)).ravel()
+        zp = z[2 * ni :]
+        np.multiply(inv_mp, r[2 * ni :], out=zp)
         zp -= (mp @ zp) / area
-        return np.concatenate((cycle @ r[:ni], cycle @ r[ni : 2 * ni], zp))
+        return z
 
-    n_tot = kmat.shape[0]
-    prec = spla.LinearOperator((n_tot, n_tot), matvec=apply, dtype=np.float64)
     b = rhs.copy()
     b[2 * ni :] -= b[2 * ni :].mean()  # orthogonal to the null vector (0, 0, 1)
     bnorm = np.linalg.norm(b)
-    state = {"it": 0, "res": np.inf, "x": None}
+    state = {"res": np.inf, "last": 0, "low": 1.0}
 
-    def check(xk):
-        # Stop on the TRUE relative residual ||b - K x|| / ||b||: SciPy's own test is a
-        # backward error on the preconditioned residual, which here stops ~1e3 x too early.
-        # The extra K product is checked every second iteration (10 % of an iteration's
-        # cost saved, at most one iteration more).
-        state["it"] += 1
-        if state["it"] % 2:
-            return
-        state["res"] = np.linalg.norm(b - kmat @ xk) / bnorm
-        if state["res"] <= scene.tol:
-            state["x"] = xk.copy()
-            raise _Converged
+    def stop(x, k, estimate):
+        # Stop on the TRUE relative residual ||b - K x|| / ||b||: MINRES's free estimate is
+        # the preconditioned one, ||r||_{M^-1} / ||b||_{M^-1}, which here stops ~1e3 x too
+        # early when used as the test. The two track each other (true / estimate in
+        # 0.36 ... 1.2 over a solve), so the extra K product is spent only where the true
+        # residual may meet the tolerance, judged with the smallest ratio measured so far,
+        # and every 8th iteration to measure it: ~12 products in a 60-iteration solve.
+        if k - state["last"] < 8 and estimate * state["low"] > scene.tol:
+            return False
+        state["last"] = k
+        state["res"] = np.linalg.norm(b - kmat @ x) / bnorm
+        state["low"] = min(state["low"], state["res"] / estimate)
+        return state["res"] <= scene.tol
 
-    try:
-        x, info = spla.minres(
-            kmat, b, rtol=np.finfo(float).eps, maxiter=scene.maxiter, M=prec, callback=check
-        )
-        res = np.linalg.norm(b - kmat @ x) / bnorm
-    except _Converged:
-        x, res = state["x"], state["res"]
+    x, its, reason = minres(kmat.dot, apply, b, scene.maxiter, stop)
+    res = state["res"] if reason == "stop" else np.linalg.norm(b - kmat @ x) / bnorm
     if not np.isfinite(res) or res > scene.tol:
         raise SolverError(
             f"--tol: MINRES did not reach relative residual {scene.tol:g} in "
-            f"{state['it']} iterations (--maxiter {scene.maxiter}): residual "
+            f"{its} iterations (--maxiter {scene.maxiter}): residual "
             f"{res:.3e}; use a looser --tol in [{TOL_RANGE[0]:g}, "
             f"{TOL_RANGE[1]:g}], a larger --maxiter, or --solver direct"
         )
-    return x, state["it"], ml
-
-
-class _Converged(Exception):
-    """Raised from the MINRES callback once the true residual meets the tolerance."""
+    return x, its
