@@ -29,8 +29,8 @@ Why these choices
   singular but consistent system is solved without a pin: the preconditioner projects the
   constant out of the pressure, so the iterates stay in the complement of the null space
   (see ``_solve_minres``); the pressure is shifted to zero mean afterwards.
-  MINRES is ``minres.minres`` (SciPy's recurrences, in place; the true residual is tested
-  where the free estimate says it may have converged). A Krylov solve that misses its
+  MINRES is ``scipy.sparse.linalg.minres``, stopped on the true residual (tested every
+  second iterate). A Krylov solve that misses its
   tolerance raises ``SolverError``; it never returns a silently wrong field. Until
   issue 18 the velocity blocks were one Ruge-Stuben V-cycle on A (``amg="p1_refined"``,
   still available): 66 iterations at n = 256 (60 now) at ~3x the cost per iteration. Both
@@ -60,7 +60,6 @@ from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
 from . import assembly
 from .fast_diagonalisation import TensorLaplacianInverse, refined_line
-from .minres import minres
 from .spaces import Space, lagrange_spaces
 from .mesh import GRADING_RANGE, cavity_mesh, graded_coordinates, locate
 
@@ -464,27 +463,33 @@ def _solve_minres(kmat, rhs, prec, mp, ni, scene: FemSetup):
         zp -= (mp @ zp) / area
         return z
 
+    n_tot = kmat.shape[0]
+    M = spla.LinearOperator((n_tot, n_tot), matvec=apply, dtype=np.float64)
     b = rhs.copy()
     b[2 * ni :] -= b[2 * ni :].mean()  # orthogonal to the null vector (0, 0, 1)
     bnorm = np.linalg.norm(b)
-    state = {"res": np.inf, "last": 0, "low": 1.0}
+    state = {"it": 0, "res": np.inf, "x": None}
 
-    def stop(x, k, estimate):
-        # Stop on the TRUE relative residual ||b - K x|| / ||b||: MINRES's free estimate is
-        # the preconditioned one, ||r||_{M^-1} / ||b||_{M^-1}, which here stops ~1e3 x too
-        # early when used as the test. The two track each other (true / estimate in
-        # 0.36 ... 1.2 over a solve), so the extra K product is spent only where the true
-        # residual may meet the tolerance, judged with the smallest ratio measured so far,
-        # and every 8th iteration to measure it: ~12 products in a 60-iteration solve.
-        if k - state["last"] < 8 and estimate * state["low"] > scene.tol:
-            return False
-        state["last"] = k
-        state["res"] = np.linalg.norm(b - kmat @ x) / bnorm
-        state["low"] = min(state["low"], state["res"] / estimate)
-        return state["res"] <= scene.tol
+    def check(xk):
+        # Stop on the TRUE relative residual ||b - K x|| / ||b||: SciPy's own test is a
+        # backward error on the preconditioned residual, which here stops ~1e3 x too early.
+        # The extra K product is spent every second iteration (at most one iteration more).
+        state["it"] += 1
+        if state["it"] % 2:
+            return
+        state["res"] = np.linalg.norm(b - kmat @ xk) / bnorm
+        if state["res"] <= scene.tol:
+            state["x"] = xk.copy()
+            raise _Converged
 
-    x, its, reason = minres(kmat.dot, apply, b, scene.maxiter, stop)
-    res = state["res"] if reason == "stop" else np.linalg.norm(b - kmat @ x) / bnorm
+    try:
+        x, _ = spla.minres(
+            kmat, b, rtol=np.finfo(float).eps, maxiter=scene.maxiter, M=M, callback=check
+        )
+        res = np.linalg.norm(b - kmat @ x) / bnorm
+    except _Converged:
+        x, res = state["x"], state["res"]
+    its = state["it"]
     if not np.isfinite(res) or res > scene.tol:
         raise SolverError(
             f"--tol: MINRES did not reach relative residual {scene.tol:g} in "
@@ -493,3 +498,7 @@ def _solve_minres(kmat, rhs, prec, mp, ni, scene: FemSetup):
             f"{TOL_RANGE[1]:g}], a larger --maxiter, or --solver direct"
         )
     return x, its
+
+
+class _Converged(Exception):
+    """Raised from the MINRES callback once the true residual meets the tolerance."""
