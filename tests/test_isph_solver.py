@@ -39,13 +39,15 @@ def test_march_reaches_the_steady_solution(method, h_over_dx):
 @pytest.mark.parametrize("h_over_dx", [1.0, 1.2])
 @pytest.mark.parametrize("method", [1, 2, 3])
 def test_krylov_steady_matches_direct(method, h_over_dx):
-    """GMRES paths (Schur at h = dx, coupled at 1.2 dx) against sparse LU: both solve the same
-    linear system to relative residual 1e-10, so velocities (O(1)) agree to ~1e-8."""
+    """The GMRES path (the Schur complement: the sine-transform inverse of V_FF is exact on the
+    lattice at h = dx and, by the capacitance embedding, at 1.2 dx) against sparse LU: both
+    solve the same linear system to relative residual 1e-10, so velocities (O(1)) agree to
+    ~1e-8. The coupled path (off the lattice) is tested in test_disorder_solver.py."""
     d = build(45, h_over_dx)
     system = pressure_system(d, method)
     a = solve_steady(d, system, "direct")
     b = solve_steady(d, system, "krylov")
-    assert b.solver == ("krylov-schur" if h_over_dx == 1.0 else "krylov-coupled")
+    assert b.solver == "krylov-schur"
     assert b.residual < 1e-10
     assert np.abs(a.u - b.u).max() < 1e-8
     # GMRES iteration counts are flat in N (measured 27-31 from N = 45 to 1000)

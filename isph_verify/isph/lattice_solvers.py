@@ -153,18 +153,24 @@ def needs_embedding(n: int) -> bool:
 
 
 class EmbeddedDirichletInverse:
-    """Exact inverse of a 2-D stencil operator on an n x n grid with zero (Dirichlet) values
-    one layer outside, by the sine transform of a larger m x m grid whose length factors well
-    and a capacitance correction (Buzbee, Dorr, George & Golub, SIAM J. Numer. Anal. 8, 1971;
-    Proskurowski & Widlund, Math. Comp. 30, 1976).
+    """Exact inverse of a 2-D stencil operator of reach r on an n x n grid with zero values
+    everywhere outside it, by the sine transform of a larger m x m grid whose length factors
+    well and a capacitance correction (Buzbee, Dorr, George & Golub, SIAM J. Numer. Anal. 8,
+    1971; Proskurowski & Widlund, Math. Comp. 30, 1976).
 
-    The n x n grid is the corner [0, n)^2 of the m x m grid (m > n). For a stencil that reaches
-    one layer, the operator on the small grid is the principal block of the big one, so
-    u = A^-1 f is the restriction of u' = B^-1 (f + R^T s), where the sources s on the layer
-    Gamma just outside (row n and column n, 2 n + 1 points) make u' vanish there:
-    C s = -R B^-1 f with the capacitance matrix C = R B^-1 R^T. C is formed in closed form from
-    the eigenvectors (O(m^3), no solves) and factorised once; a solve costs two transform
-    solves on the big grid and one dense (2 n + 1) solve.
+    The n x n grid Omega is the block [o, o + n)^2 of the big grid, o = r - 1, so that its
+    stencil reaches at most the big grid's own zero layer at index -1 (the odd reflection of
+    DST-I) on the near sides. With the operator B of the big grid diagonal in DST-I, the
+    operator on Omega is the principal block of B, so u = A^-1 f is the restriction of
+    u' = B^-1 (f + R^T s), where the sources s on the band Gamma of big-grid points outside
+    Omega that its stencil reaches make u' vanish there: C s = -R B^-1 f, with the capacitance
+    matrix C = R B^-1 R^T. Gamma is a union of grid lines (2 r - 1 rows and as many columns,
+    fewer when m = n + 2 r - 2), so C is formed in closed form from the eigenvectors (O(m^3),
+    no solves) and factorised once.
+
+    A solve costs one forward and one inverse 2-D transform on the big grid: R B^-1 f is
+    evaluated on the lines from the spectral coefficients, and the transform of R^T s (a
+    field on a few lines) is a sum of outer products, both O(m^2) per line.
 
     Parameters
     ----------
@@ -174,44 +180,72 @@ class EmbeddedDirichletInverse:
     n : int
         Size of the grid holding the unknowns.
     m : int, optional
-        Size of the big grid (default: ``fast_dst_length(n + 1)``).
+        Size of the big grid (default: ``fast_dst_length(n + 2 r - 2)``, at least n + 1).
+    reach : int, optional
+        Largest |offset| of the stencil along either axis (1: 9 points; 2: up to 25).
     """
 
-    def __init__(self, lam_of, n: int, m: int | None = None):
+    def __init__(self, lam_of, n: int, m: int | None = None, reach: int = 1):
         from scipy.linalg import lu_factor
 
-        m = fast_dst_length(n + 1) if m is None else m
-        self.n, self.m = n, m
+        r = int(reach)
+        o = r - 1
+        m = fast_dst_length(max(n + 1, n + 2 * r - 2)) if m is None else m
+        if m < n + 2 * r - 2:
+            raise ValueError(f"big grid {m} too small for n = {n}, reach {r}")
+        far = min(r, m - o - n)  # far band; m - o - n = r - 1: the zero layer at m closes it
+        self.n, self.m, self.o = n, m, o
+        self.rows = np.r_[0:o, o + n : o + n + far]  # horizontal lines of Gamma (big rows)
+        self.cols = self.rows.copy()  # vertical lines (big columns), rows o .. o + n - 1
+        self.w = o + n + far  # the horizontal lines span columns 0 .. w - 1 (they hold corners)
         theta = np.arange(1, m + 1) * np.pi / (m + 1)
         self.lam = lam_of(theta, theta)
         k = np.arange(1, m + 1)
-        S = np.sqrt(2.0 / (m + 1)) * np.sin(np.outer(k, k) * np.pi / (m + 1))  # [mode, node]
+        S = np.sqrt(2.0 / (m + 1)) * np.sin(np.outer(k, k) * np.pi / (m + 1))  # symmetric
+        self.S = S
         Minv = 1.0 / self.lam  # [row mode, column mode]
-        sN = S[:, n]
-        gA = (sN**2) @ Minv  # A: points (row n, column i <= n): sum over row modes
-        gB = Minv @ (sN**2)  # B: points (row j < n, column n): sum over column modes
-        SA, SB = S[:, : n + 1], S[:, :n]
-        C_AA = (SA.T * gA) @ SA
-        C_BB = (SB.T * gB) @ SB
-        U = SA * sN[:, None]  # [column mode l, i]
-        W = SB * sN[:, None]  # [row mode k, j]
-        C_AB = U.T @ Minv.T @ W
-        C = np.block([[C_AA, C_AB], [C_AB.T, C_BB]])
-        self._lu = lu_factor(C)
-
-    def _big(self, F):
-        return idstn(dstn(F, type=1, axes=(-2, -1)) / self.lam, type=1, axes=(-2, -1))
+        self.Minv = Minv
+        A, B, w = self.rows, self.cols, self.w
+        SA, SB = S[A], S[B]  # [line, mode]
+        Sw, Sn = S[:w], S[o : o + n]  # [node, mode]
+        # B^-1[(i, j), (i', j')] = sum_kl S[i, k] S[j, l] Minv[k, l] S[i', k] S[j', l]
+        g = (SA[:, None, :] * SA[None, :, :]) @ Minv  # [a, b, column mode]: row lines a, b
+        C_HH = ((Sw * g[:, :, None, :]) @ Sw.T).transpose(0, 2, 1, 3)
+        hh = (SB[:, None, :] * SB[None, :, :]) @ Minv.T  # [a, b, row mode]: column lines
+        C_VV = ((Sn * hh[:, :, None, :]) @ Sn.T).transpose(0, 2, 1, 3)
+        C_HV = np.empty((len(A), w, len(B), n))
+        for ib, b in enumerate(B):  # (row a, column j) with (row i, column b)
+            X = (Sw * S[b]) @ Minv.T  # [j, row mode]
+            for ia, a in enumerate(A):
+                C_HV[ia, :, ib, :] = X @ (S[a][:, None] * Sn.T)
+        C_HH = C_HH.reshape(len(A) * w, len(A) * w)
+        C_VV = C_VV.reshape(len(B) * n, len(B) * n)
+        C_HV = C_HV.reshape(len(A) * w, len(B) * n)
+        C = np.block([[C_HH, C_HV], [C_HV.T, C_VV]])
+        self._lu = lu_factor(C) if C.size else None
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """u with A u = f for f of shape (..., n, n) (grid [row, column])."""
         from scipy.linalg import lu_solve
 
-        n, m = self.n, self.m
-        F = np.zeros(f.shape[:-2] + (m, m))
-        F[..., :n, :n] = f
-        y = self._big(F)
-        r = np.concatenate([y[..., n, : n + 1], y[..., :n, n]], axis=-1)
-        s = -lu_solve(self._lu, r.reshape(-1, 2 * n + 1).T).T.reshape(r.shape)
-        F[..., n, : n + 1] = s[..., : n + 1]
-        F[..., :n, n] = s[..., n + 1 :]
-        return self._big(F)[..., :n, :n]
+        n, m, o, w = self.n, self.m, self.o, self.w
+        S, A, B = self.S, self.rows, self.cols
+        lead = f.shape[:-2]
+        F = np.zeros(lead + (m, m))
+        F[..., o : o + n, o : o + n] = f
+        Y = dstn(F, type=1, axes=(-2, -1), norm="ortho")
+        Y *= self.Minv
+        if self._lu is not None:
+            # B^-1 f on Gamma: rows A (columns < w), then columns B (rows o .. o + n - 1)
+            yH = S[A] @ Y @ S[:, :w]
+            yV = S[o : o + n] @ (Y @ S[:, B])
+            rhs = np.concatenate(
+                [yH.reshape(lead + (-1,)), np.swapaxes(yV, -1, -2).reshape(lead + (-1,))], -1
+            )
+            s = -lu_solve(self._lu, rhs.reshape(-1, rhs.shape[-1]).T).T.reshape(rhs.shape)
+            sH = s[..., : len(A) * w].reshape(lead + (len(A), w))
+            sV = s[..., len(A) * w :].reshape(lead + (len(B), n))
+            # transform of R^T s: the field sH on rows A, sV^T on columns B
+            G = S[:, A] @ (sH @ S[:w]) + (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
+            Y += G * self.Minv
+        return dstn(Y, type=1, axes=(-2, -1), norm="ortho")[..., o : o + n, o : o + n]

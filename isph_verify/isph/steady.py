@@ -139,14 +139,20 @@ class SteadyResult:
     ppe_incompatibility: dict | None = None
 
 
-def viscous_inverse(d: Discretisation):
+def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
     """Inverse of the fluid viscous block V_FF by the 2-D sine transform (DST-I).
 
-    On the frozen lattice every fluid row of [17] carries the same stencil, and the walls
-    (where u is prescribed) are one lattice spacing outside the fluid. A stencil that reaches
-    one layer (h = dx: 9 points) sees only the wall row, which is exactly the odd reflection
-    DST-I assumes, so the inverse is exact. A wider stencil (h = 1.2 dx reaches the dummies)
-    makes it an approximation, good as a preconditioner. Returns (apply, exact).
+    On the frozen lattice every fluid row of [17] carries the same stencil truncated at the
+    fluid's edge (the wall and dummy velocities are prescribed: their columns are in the
+    forcing), so V_FF is the stencil operator with zero values outside the fluid grid. A
+    stencil that reaches one layer (h = dx: 9 points) sees only the wall row, which is exactly
+    the odd reflection DST-I assumes, so one transform pair inverts it. A wider stencil
+    (h = 1.2 dx, 1.5 dx: reach 2) is inverted exactly by the capacitance embedding
+    (``EmbeddedDirichletInverse``), as is the 9-point one when N + 1 has a large prime factor.
+    Exactness is not assumed: the inverse checks itself against V_FF on a random vector when
+    built (``check_tol``, relative residual) and is declared a preconditioner only otherwise.
+    Off the lattice (a disordered set) the interior stencil of reach 1 with the odd reflection
+    is a preconditioner. Returns (apply, exact).
     """
     N = d.ps.n_side
     ij = d.ps.ij[: d.nF]
@@ -160,30 +166,21 @@ def viscous_inverse(d: Discretisation):
             lam += w * np.cos(oj * theta_j)[:, None] * np.cos(oi * theta_i)[None, :]
         return lam
 
+    reach = int(np.abs(off).max())
+    if d.on_lattice and (reach > 1 or needs_embedding(N)):
+        # N + 1 with a large prime factor (N = 400: 401): pocketfft's Bluestein DST-I is
+        # 4-6x slower than a 5-smooth length, so the 9-point inverse embeds too (3x faster at
+        # N = 400)
+        apply = _grid_apply(EmbeddedDirichletInverse(lam_of, N, reach=reach).solve, N)
+        return apply, _is_inverse(apply, d.VFF, check_tol)
+    if needs_embedding(N):
+        # off the lattice: the inverse of the interior stencil of reach 1 with zero values from
+        # the first layer outside (for a wider stencil the odd reflection is not exact
+        # either; measured 33 instead of 31 coupled GMRES iterations at N = 100,
+        # h = 1.2 dx, each preconditioner application 3x cheaper)
+        return _grid_apply(EmbeddedDirichletInverse(lam_of, N).solve, N), False
     theta = np.arange(1, N + 1) * np.pi / (N + 1)
     lam = lam_of(theta, theta)
-    # exact only on the lattice: off it (a disordered set) the interior stencil is a
-    # preconditioner at best, whatever its width
-    exact = bool(np.abs(off).max() <= 1) and d.on_lattice
-    if needs_embedding(N):
-        # N + 1 with a large prime factor (N = 400: 401): pocketfft's Bluestein DST-I is
-        # 4-6x slower than a 5-smooth length; the same exact inverse by embedding into a
-        # grid of fast length with a capacitance correction (lattice_solvers), 3x faster at
-        # N = 400. For a wider stencil (h > dx, not exact either way) it is the inverse of
-        # the interior stencil with zero values from the first layer outside instead of the
-        # odd reflection: measured 33 instead of 31 coupled GMRES iterations at N = 100,
-        # h = 1.2 dx (34 instead of 32 at 1.5 dx), each preconditioner application 3x cheaper
-        emb = EmbeddedDirichletInverse(lam_of, N)
-
-        def apply(r):
-            shape = r.shape
-            R = r.reshape(N, N, -1) if r.ndim == 2 else r.reshape(N, N)
-            R = np.moveaxis(R, -1, 0) if r.ndim == 2 else R
-            out = emb.solve(R)
-            return (np.moveaxis(out, 0, -1) if r.ndim == 2 else out).reshape(shape)
-
-        apply.stacked = lambda z: emb.solve(z.reshape(-1, N, N)).ravel()
-        return apply, exact
 
     def apply(r):
         shape = r.shape
@@ -198,14 +195,39 @@ def viscous_inverse(d: Discretisation):
         return idstn(dstn(Z, type=1, axes=(1, 2)) / lam, type=1, axes=(1, 2)).ravel()
 
     apply.stacked = apply_stacked
-    return apply, exact
+    if not (d.on_lattice and reach == 1):
+        return apply, False
+    return apply, _is_inverse(apply, d.VFF, check_tol)
+
+
+def _grid_apply(solve, N: int):
+    """``apply`` on (nF,) / (nF, k) fluid arrays and ``apply.stacked`` on (u then v) vectors
+    for a solver of (..., N, N) grids."""
+
+    def apply(r):
+        shape = r.shape
+        R = r.reshape(N, N, -1) if r.ndim == 2 else r.reshape(N, N)
+        R = np.moveaxis(R, -1, 0) if r.ndim == 2 else R
+        out = solve(R)
+        return (np.moveaxis(out, 0, -1) if r.ndim == 2 else out).reshape(shape)
+
+    apply.stacked = lambda z: solve(z.reshape(-1, N, N)).ravel()
+    return apply
+
+
+def _is_inverse(apply, A: sp.csr_matrix, tol: float) -> bool:
+    """``apply`` inverts A: relative residual below ``tol`` on a random vector (the transform
+    solvers' self-check, as in ``lattice_solvers.TransformSolver``)."""
+    b = np.random.default_rng(1).standard_normal(A.shape[0])
+    return bool(np.linalg.norm(A @ apply(b) - b) <= tol * np.linalg.norm(b))
 
 
 class SaddleOperator:
     """The steady system applied matrix-free (no sparse products such as D G are formed).
 
     Unknowns z = (u, v, q): fluid velocities (stacked, u then v) and pressure unknowns q, with
-    p_all = T q. The blocks are multiplied out once: GT = [Gx T; Gy T], LT = L T, D = [Dx Dy].
+    p_all = T q. The blocks are multiplied out once: GT = [Gx T; Gy T], LT = L T; the divergence
+    D = [Dx Dy] is applied as its two halves (``div``: stacking them costs more than it saves).
     """
 
     def __init__(self, d: Discretisation, ps_sys: PressureSystem):
@@ -216,7 +238,7 @@ class SaddleOperator:
         self.offset = self.coupled and ps_sys.shift_gauge  # the explicit offset c (see above)
         self.nz = self.nq + (1 if self.offset else 0)
         n_eq = self.n_eq
-        self.D = sp.hstack([_rows(d.DxF, n_eq), _rows(d.DyF, n_eq)], format="csr")
+        self.Dx, self.Dy = _rows(d.DxF, n_eq), _rows(d.DyF, n_eq)
         self.GT = sp.vstack([d.Gx @ self.T, d.Gy @ self.T], format="csr")
         self.LT = (_rows(d.L, n_eq) @ self.T).tocsr()
         self.g = ps_sys.gauge
@@ -236,7 +258,12 @@ class SaddleOperator:
     def ppe_rows(self, uv, gp, q):
         """D u - dt (L p - D G p) = D (u + dt G p) - dt L p on the equation rows."""
         dt = self.d.dt
-        return self.D @ (uv + dt * gp) - dt * (self.LT @ q[: self.nq])
+        return self.div(uv + dt * gp) - dt * (self.LT @ q[: self.nq])
+
+    def div(self, uv):
+        """D u on the equation rows for stacked velocities (u then v)."""
+        nF = self.d.nF
+        return self.Dx @ uv[:nF] + self.Dy @ uv[nF:]
 
     def forces(self, q):
         """G p on fluid rows (stacked), from the pressure-block vector."""
@@ -360,7 +387,7 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
         gp = op.forces(q)
         return op.pressure_rows(q, op.ppe_rows(Vinv(gp), gp, q))
 
-    rhs = op.pressure_rows(np.zeros(op.nz), op.b_ppe - op.D @ u_forced) + op.b_rows
+    rhs = op.pressure_rows(np.zeros(op.nz), op.b_ppe - op.div(u_forced)) + op.b_rows
     shat = _schur_diagonal(op)
     A = spla.LinearOperator((op.nz, op.nz), matvec=S, dtype=float)
     P = spla.LinearOperator((op.nz, op.nz), matvec=lambda r: r / shat, dtype=float)
@@ -397,7 +424,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
     def prec(r):
         uv = Vinv(r[:m])
         div = np.zeros(nq)
-        div[: op.n_eq] = op.D @ uv
+        div[: op.n_eq] = op.div(uv)
         return np.concatenate([uv, (r[m : m + nq] - div) / shat, r[m + nq :]])
 
     b = np.concatenate(
