@@ -317,3 +317,21 @@ _row(
     "report quick, cold (today's sections)",
     target_s=15.0,
 )
+
+# --- disordered sets (issue 14): the steady solve off the lattice, against the lattice -------
+# Not rows of the table; `bench run_400 run_400_jitter0.2` measures the ratio in one run.
+JITTER = ["--arrangement", "jittered", "--jitter", "0.2", "--seed", "1"]
+cli_case(
+    "run_400_jitter0.2",
+    ["run", "--n", "400", *JITTER, "--out", "{out}"],
+    "run --n 400 steady at jitter 0.2 dx (coupled GMRES; target <= 3 x run_400)",
+    limit=_steady_limit,
+    target_rel=("run_400", 3.0),
+)
+cli_case(
+    "run_1000_jitter0.2",
+    ["run", "--n", "1000", *JITTER, "--out", "{out}"],
+    "run --n 1000 steady at jitter 0.2 dx (one million disordered fluid particles)",
+    target_s=60.0,
+    limit=_steady_limit,
+)

@@ -19,7 +19,8 @@ constant by P_g = 0 gives up no equation (the gauge row holds by compatibility).
 
 y is computed, not assumed: with A_g the matrix whose gauge row g is replaced by e_g^T
 (A_g = A + e_g (e_g - a_g)^T, a_g the row), A^T y = 0 with y_g = 1 is equivalent to
-A_g^T y = e_g - a_g, one transposed solve with a sparse LU of A_g (tests check A^T y = 0).
+A_g^T y = e_g - a_g, one transposed solve: a sparse LU of A_g up to ``LU_MAX`` unknowns,
+GMRES with algebraic multigrid beyond (tests check A^T y = 0).
 """
 
 from __future__ import annotations
@@ -59,11 +60,59 @@ def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
     Ag = sp.diags(keep) @ A + sp.csr_matrix(([1.0], ([gauge], [gauge])), shape=A.shape)
     rhs = -a_g
     rhs[gauge] += 1.0
+    if m > LU_MAX:
+        return _amg_solve(Ag.T.tocsr(), rhs, x0=np.ones(m))
     # COLAMD: measured 0.24 s against MMD_AT_PLUS_A's 2.7 s for this transposed matrix at
     # 100 x 100 (the replaced row makes A_g^T's pattern unsymmetric)
     lu = spla.splu(Ag.T.tocsc(), permc_spec="COLAMD")
     y = lu.solve(rhs)
     return y + lu.solve(rhs - Ag.T @ y)  # one step of iterative refinement
+
+
+# Above this many unknowns the transposed solve is GMRES with an algebraic multigrid
+# preconditioner: the LU's fill grows like m^1.5 (measured 14 s at 400 x 400 jittered, and
+# out of reach at 1000 x 1000), the AMG cost like m (2 s at 400 x 400, 21 iterations)
+LU_MAX = 40_000
+AMG_RTOL = 1e-13  # relative residual of A_g^T y = e_g - a_g: y within ~1e-11 of the LU's
+
+
+def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """A x = b by GMRES preconditioned with smoothed aggregation (pyamg, A nonsymmetric);
+    the tolerance is on the true residual (scipy's GMRES checks it at each restart)."""
+    import pyamg
+
+    from ..errors import NumericalError
+
+    try:  # dense kernels in the setup: a second BLAS thread on a busy machine stalls it
+        from threadpoolctl import threadpool_limits
+
+        limit = threadpool_limits(limits=1, user_api="blas")
+    except ImportError:
+        from contextlib import nullcontext
+
+        limit = nullcontext()
+    with limit:
+        ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+    its: list = []
+    x, _ = spla.gmres(
+        A,
+        b,
+        x0=x0,
+        M=ml.aspreconditioner(),
+        rtol=AMG_RTOL,
+        atol=0.0,
+        restart=100,
+        maxiter=5,
+        callback=its.append,
+        callback_type="pr_norm",
+    )
+    rel = float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
+    if not rel <= AMG_RTOL:
+        raise NumericalError(
+            f"solver: the PPE's left null vector did not converge ({len(its)} AMG-GMRES "
+            f"iterations, relative residual {rel:.2e})"
+        )
+    return x
 
 
 def ppe_null_vector(d, ps_sys):
