@@ -233,7 +233,7 @@ class EmbeddedDirichletInverse:
         lead = f.shape[:-2]
         F = np.zeros(lead + (m, m))
         F[..., o : o + n, o : o + n] = f
-        Y = dstn(F, type=1, axes=(-2, -1), norm="ortho")
+        Y = dstn(F, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True)
         Y *= self.Minv
         if self._lu is not None:
             # B^-1 f on Gamma: rows A (columns < w), then columns B (rows o .. o + n - 1)
@@ -248,4 +248,6 @@ class EmbeddedDirichletInverse:
             # transform of R^T s: the field sH on rows A, sV^T on columns B
             G = S[:, A] @ (sH @ S[:w]) + (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
             Y += G * self.Minv
-        return dstn(Y, type=1, axes=(-2, -1), norm="ortho")[..., o : o + n, o : o + n]
+        return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True)[
+            ..., o : o + n, o : o + n
+        ]

@@ -191,8 +191,9 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
     def apply_stacked(z):
         """The same on stacked components (u then v, each fluid-ordered): the (k, N, N) view
         needs no transposed copies."""
-        Z = z.reshape(-1, N, N)
-        return idstn(dstn(Z, type=1, axes=(1, 2)) / lam, type=1, axes=(1, 2)).ravel()
+        Z = dstn(z.reshape(-1, N, N), type=1, axes=(1, 2))
+        Z /= lam  # in place, and the inverse overwrites its input: no temporaries
+        return idstn(Z, type=1, axes=(1, 2), overwrite_x=True).ravel()
 
     apply.stacked = apply_stacked
     if not (d.on_lattice and reach == 1):
