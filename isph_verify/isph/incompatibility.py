@@ -61,7 +61,8 @@ def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
     rhs = -a_g
     rhs[gauge] += 1.0
     if m > LU_MAX:
-        return _amg_solve(Ag.T.tocsr(), rhs, x0=np.ones(m))
+        y = _amg_solve(Ag.T.tocsr(), rhs, x0=np.ones(m))
+        return y / y[gauge]  # y_g = 1 holds to the solve's tolerance only: exactly here
     # COLAMD: measured 0.24 s against MMD_AT_PLUS_A's 2.7 s for this transposed matrix at
     # 100 x 100 (the replaced row makes A_g^T's pattern unsymmetric)
     lu = spla.splu(Ag.T.tocsc(), permc_spec="COLAMD")

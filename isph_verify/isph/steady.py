@@ -329,6 +329,10 @@ def _rows(A: sp.csr_matrix, k: int) -> sp.csr_matrix:
 
 
 def _gmres(A, b, M, rtol, what):
+    """scipy's GMRES(200). Measured and rejected: a hand-written right-preconditioned GMRES
+    with classical Gram-Schmidt on the basis as one array (BLAS level 2, reorthogonalised
+    when needed) took the same CPU time at 1.6e5 to 1e6 unknowns (111 iterations): the
+    orthogonalisation is memory-bound either way."""
     history = []
 
     def cb(pr_norm):
