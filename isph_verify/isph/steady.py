@@ -246,15 +246,12 @@ class SaddleOperator:
         self.b_mom = -d.forcing.T.ravel()  # wall velocities and body force, viscous rows
         self.b_ppe = -d.div_wall[: self.n_eq].copy()
 
-    @property
-    def V(self) -> sp.csr_matrix:
-        """blockdiag(V_FF, V_FF); only the coupled path applies it (built when first asked:
-        the Schur path needs none, and at 10^6 particles it costs seconds)."""
-        if self._V is None:
-            self._V = sp.block_diag([self.d.VFF, self.d.VFF], format="csr")
-        return self._V
-
-    _V = None
+    def viscous(self, uv):
+        """blockdiag(V_FF, V_FF) uv, as two products (the coupled path only; stacking the
+        blocks costs seconds at 10^6 particles and saves nothing: the same rows, the same
+        bits)."""
+        nF, VFF = self.d.nF, self.d.VFF
+        return np.concatenate([VFF @ uv[:nF], VFF @ uv[nF:]])
 
     def ppe_rows(self, uv, gp, q):
         """D u - dt (L p - D G p) = D (u + dt G p) - dt L p on the equation rows."""
@@ -420,9 +417,9 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         gp = op.forces(q)
         rows = op.pressure_rows(q, op.ppe_rows(uv, gp, q))
         if y is None:
-            return np.concatenate([op.V @ uv - gp, rows])
+            return np.concatenate([op.viscous(uv) - gp, rows])
         rows[: op.n_eq] -= y * z[-1]
-        return np.concatenate([op.V @ uv - gp, rows, q[op.g : op.g + 1]])
+        return np.concatenate([op.viscous(uv) - gp, rows, q[op.g : op.g + 1]])
 
     shat = _schur_diagonal(op)
 
