@@ -71,8 +71,8 @@ def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
 
 
 # Above this many unknowns the transposed solve is GMRES with an algebraic multigrid
-# preconditioner: the LU's fill grows like m^1.5 (measured 14 s at 400 x 400 jittered, and
-# out of reach at 1000 x 1000), the AMG cost like m (2 s at 400 x 400, 21 iterations)
+# preconditioner: the LU's fill grows like m^1.5 (measured 5.6 s CPU at 400 x 400 jittered,
+# 4 GB and minutes at 1000 x 1000), the AMG cost like m (2.4 s at 400 x 400, ~25 iterations)
 LU_MAX = 40_000
 AMG_RTOL = 1e-13  # relative residual of A_g^T y = e_g - a_g: y within ~1e-11 of the LU's
 
@@ -84,7 +84,8 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
 
     from ..errors import NumericalError
 
-    try:  # dense kernels in the setup: a second BLAS thread on a busy machine stalls it
+    try:  # small dense kernels throughout: a second BLAS thread on a busy machine stalls
+        # them (measured 2.4 s CPU with one thread, 4.8 s with two, at 400 x 400 jittered)
         from threadpoolctl import threadpool_limits
 
         limit = threadpool_limits(limits=1, user_api="blas")
@@ -92,21 +93,21 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
         from contextlib import nullcontext
 
         limit = nullcontext()
+    its: list = []
     with limit:
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
-    its: list = []
-    x, _ = spla.gmres(
-        A,
-        b,
-        x0=x0,
-        M=ml.aspreconditioner(),
-        rtol=AMG_RTOL,
-        atol=0.0,
-        restart=100,
-        maxiter=5,
-        callback=its.append,
-        callback_type="pr_norm",
-    )
+        x, _ = spla.gmres(
+            A,
+            b,
+            x0=x0,
+            M=ml.aspreconditioner(),
+            rtol=AMG_RTOL,
+            atol=0.0,
+            restart=100,
+            maxiter=5,
+            callback=its.append,
+            callback_type="pr_norm",
+        )
     rel = float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
     if not rel <= AMG_RTOL:
         raise NumericalError(
