@@ -359,36 +359,6 @@ def _gmres(A, b, M, rtol, what):
     return z, len(history)
 
 
-def _gcrotmk(A, b, M, rtol, what):
-    """GCROT(m, k) (de Sturler, SIAM J. Numer. Anal. 36, 1999; scipy's ``gcrotmk``: inner
-    GMRES(20) cycles keeping 10 recycled directions): the orthogonalisation is against at most
-    30 vectors, where GMRES(200)'s grows with the iteration. For the coupled system off the
-    lattice (70-80 iterations, 3 N^2 unknowns) measured 26% less CPU time than GMRES at
-    400 x 400 jittered (70 instead of 78 operator applications) and equal at 200 x 200; at
-    25-30 iterations (the Schur paths) the two are equal, and GMRES is kept there. Right
-    preconditioning: the residual it stops on is the true one, checked again here.
-    Returns (x, operator applications)."""
-    count = [0]
-
-    def counted(x):
-        count[0] += 1
-        return A.matvec(x)
-
-    Ac = spla.LinearOperator(A.shape, matvec=counted, dtype=float)
-    bnorm = np.linalg.norm(b)
-    z, res = None, np.inf
-    with _one_blas_thread():
-        for _ in range(3):  # a restart from the last iterate if the recurrence drifted
-            z, _info = spla.gcrotmk(Ac, b, x0=z, M=M, rtol=rtol, atol=0.0, maxiter=100, m=20, k=10)
-            res = np.linalg.norm(A.matvec(z) - b) / bnorm
-            if res <= rtol:
-                return z, count[0]
-    raise NumericalError(
-        f"solver: GCROT on the {what} did not converge: {count[0]} operator applications, "
-        f"true relative residual {res:.3g} > {rtol:g}; try --solver direct"
-    )
-
-
 def _schur_diagonal(op: SaddleOperator) -> np.ndarray:
     """S_hat = 1 + |diag(dt L T)| ~ diagonal of the pressure Schur complement (its projection
     part D V^-1 G is near the identity; the stabilisation -dt (L - D G) is O(1) on grid-scale
@@ -430,9 +400,8 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
 
 
 def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None, inverse=None):
-    """GCROT(20, 10) (``_gcrotmk``) on the whole saddle system, block lower-triangular
-    preconditioner [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the
-    interior stencil.
+    """GMRES on the whole saddle system, block lower-triangular preconditioner
+    [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil.
     With ``y`` (off the lattice, ``bordering``): the bordered system, unknown sigma last and
     the row P_g = 0 (preconditioned by the identity). ``inverse``: the ``viscous_inverse(d)``
     pair if already built."""
@@ -465,7 +434,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
     )
     n = m + nq + nb
     A = spla.LinearOperator((n, n), matvec=K, dtype=float)
-    z, its = _gcrotmk(
+    z, its = _gmres(
         A, b, spla.LinearOperator((n, n), matvec=prec, dtype=float), rtol, "coupled steady system"
     )
     res = np.linalg.norm(K(z) - b) / np.linalg.norm(b)
