@@ -329,7 +329,10 @@ def _gmres(A, b, M, rtol, what):
     """scipy's GMRES(200). Measured and rejected: a hand-written right-preconditioned GMRES
     with classical Gram-Schmidt on the basis as one array (BLAS level 2, reorthogonalised
     when needed) took the same CPU time at 1.6e5 to 1e6 unknowns (111 iterations): the
-    orthogonalisation is memory-bound either way."""
+    orthogonalisation is memory-bound either way. So was scipy's GCROT(20, 10) for the coupled
+    path off the lattice (26% less CPU at 400 x 400 jittered): it stops on the true residual,
+    where GMRES's left-preconditioned test is stricter, and its solutions were 2e-9 from the
+    direct solve's instead of 3e-12 (outside the regression rule)."""
     history = []
 
     def cb(pr_norm):
