@@ -80,3 +80,57 @@ def report_full_jobs2_vs_serial():
 )
 def report_quick_jobs2_vs_serial():
     return jobs_vs_serial("quick")
+
+
+ADVICE_TARGETS = (1e-2, 3e-3)
+
+
+@case(
+    "advice_quick",
+    about="the advisor's expected solve time and error against the achieved ones: the quick "
+    "trade study (cold, in a temporary folder), then each advised configuration run",
+)
+def advice_quick():
+    """For each target of ``ADVICE_TARGETS``: the advice from a cold quick trade study, then
+    that configuration solved here, its wall time (build + solve, the trade rows' ``time_s``)
+    and its centreline u error against the shipped FEM. Reported, never asserted: the time
+    law is fitted on a shared machine."""
+    from ..fields import centreline_record
+    from ..isph.solve import solve
+    from ..references import solve_reference
+    from ..scene import make_scene
+    from ..verify.metrics import evaluate_metrics
+    from .advise import advise
+    from .trade import null_to_nan, run_trade
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        rec, _ = run_trade("quick", Path(tmp) / "cases", quiet=True)
+        study_s = time.perf_counter() - t0
+    rec["laws"] = null_to_nan(rec["laws"])
+    ref = solve_reference("fem-cached")
+    rows = []
+    for target in ADVICE_TARGETS:
+        a = advise(rec, target, "centreline_u")
+        sol = solve(make_scene(**a["config"]))
+        d = sol.d
+        parts = {"x": d.ps.x[: d.nF], "u": sol.u[:, 0], "v": sol.u[:, 1], "h": 0.0}
+        err = evaluate_metrics(["centreline_u"], parts, centreline_record(sol.evaluate), ref)[
+            "centreline_u"
+        ]
+        achieved = float(sol.timings["total_s"])
+        rows.append(
+            {
+                "target": target,
+                "family": a["family"],
+                "n": a["config"]["n"],
+                "basis": a["basis"],
+                "expected_time_s": a["expected"]["time_s"],
+                "achieved_time_s": achieved,
+                "time_ratio": achieved / a["expected"]["time_s"],
+                "expected_error": a["expected"]["error"],
+                "achieved_error": float(err),
+                "meets_target": bool(err <= target),
+            }
+        )
+    return {"study_s": study_s, "advice": rows, "load_average": list(os.getloadavg())}
