@@ -254,3 +254,19 @@ __all__ = [
     "memory_limits",
     "rlimit_available_bytes",
 ]
+
+
+def one_blas_thread():
+    """A context with one BLAS thread (``threadpoolctl``) for the Krylov and Arnoldi loops.
+
+    Their dots, norms and level-2 updates are memory bound, so threads do not speed them up,
+    and on a shared machine a busy core stalls every spinning BLAS thread. Measured on a
+    loaded 2-core machine, one thread against two: steady GMRES at N = 100, h = 1.2 dx 0.35 s
+    against 0.9-12 s; ARPACK in the N = 100 stability check 0.5 s against 31 s; the FEM's
+    recovered-gradient CG 0.07 s against 1.0 s; the AMG null-vector solve at 400 x 400
+    jittered 2.4 s against 4.8 s of CPU. A threaded dot product also adds its partial sums in
+    another order, so iterates would differ in their last bits from a one-thread run.
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")

@@ -23,7 +23,8 @@ import scipy.sparse.linalg as spla
 
 from ..fields import LINE_POINTS, centreline_record
 from . import assembly
-from .stokes import SolverError, one_blas_thread, velocity_preconditioner
+from ..resources import one_blas_thread
+from .stokes import SolverError, velocity_preconditioner
 
 __all__ = ["centreline_record", "summary"]
 

@@ -56,6 +56,7 @@ from skfem import Basis, BilinearForm, ElementTriP1, ElementTriP2, asm
 from skfem.helpers import dot, grad
 
 from ..errors import InputError, NumericalError, check_choice, check_finite_number, check_int
+from ..resources import one_blas_thread
 from ..scene import CORNERS as SCENE_CORNERS
 from ..scene import LID_PROFILES
 from . import assembly
@@ -370,21 +371,6 @@ def solve_stokes(
     return StokesSolution(
         scene, mesh, basis, pbasis, u, v, p, iterations, residual, timings, interior, lii, mp, cache
     )
-
-
-def one_blas_thread():
-    """One BLAS thread for the Krylov loops: their dots and norms are memory bound, and on
-    a shared machine a busy core stalls every spinning BLAS thread (measured here: the
-    recovered-gradient CG 1.0 s with two threads, 0.07 s with one, on a loaded 2-core
-    machine). The command line already sets OPENBLAS_NUM_THREADS=1; this covers library
-    use. The same as ``isph.steady._one_blas_thread`` (via threadpoolctl, if installed)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        from contextlib import nullcontext
-
-        return nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 def velocity_preconditioner(scene: FemSetup, lii: sp.csr_matrix, mesh, interior: np.ndarray):

@@ -83,16 +83,10 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     import pyamg
 
     from ..errors import NumericalError
+    from ..resources import one_blas_thread
 
-    try:  # small dense kernels throughout: a second BLAS thread on a busy machine stalls
-        # them (measured 2.4 s CPU with one thread, 4.8 s with two, at 400 x 400 jittered)
-        from threadpoolctl import threadpool_limits
-
-        limit = threadpool_limits(limits=1, user_api="blas")
-    except ImportError:
-        from contextlib import nullcontext
-
-        limit = nullcontext()
+    # small dense kernels throughout: one BLAS thread (resources.one_blas_thread)
+    limit = one_blas_thread()
     its: list = []
     with limit:
         ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)

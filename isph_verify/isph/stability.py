@@ -38,6 +38,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ..errors import InputError, NumericalError
+from ..resources import one_blas_thread
 
 ARPACK_TOL = 1e-8  # relative accuracy of the Ritz values
 ARPACK_NCV = 40
@@ -46,17 +47,6 @@ POWER_STEPS = 400
 RHO_TOL = 1e-6  # rho <= 1 + RHO_TOL counts as stable (ARPACK_TOL with a margin)
 LIMIT_RTOL = 1e-4  # relative width of the bracket of the stable limit
 LEFT_SHIFT = 0.5
-
-
-def one_blas_thread():
-    """One BLAS thread for ARPACK: its Arnoldi updates are level-2 BLAS on 20 000 x 40 at
-    N = 100, memory bound, and on a shared machine a busy core stalls every spinning BLAS
-    thread (measured: the N = 100 check, 562 steps, spent 31 s in ``dnaupd`` with two
-    threads on a loaded 2-core machine, 0.5 s with one; steady.py does the same for
-    GMRES)."""
-    from threadpoolctl import threadpool_limits
-
-    return threadpool_limits(limits=1, user_api="blas")
 
 
 class StepOperator:

@@ -32,6 +32,7 @@ import scipy.sparse.linalg as spla
 from scipy.fft import dstn, idstn
 
 from ..errors import NumericalError
+from ..resources import one_blas_thread
 from .discretisation import Discretisation
 from .lattice_solvers import EmbeddedDirichletInverse, needs_embedding
 from .walls import PressureSystem
@@ -304,22 +305,6 @@ class SaddleOperator:
         return lambda z: apply_grid(z.reshape(2, nF).T).T.ravel()
 
 
-def _one_blas_thread():
-    """GMRES's Gram-Schmidt is vector dots and updates (BLAS level 1, memory bound): threads
-    do not speed them up, and on a shared machine a busy core stalls every spinning BLAS
-    thread (measured: N = 100, h = 1.2 dx, 0.35 s with one thread, 0.9-12 s with two on a
-    loaded 2-core machine). One BLAS thread during the steady solve, via ``threadpoolctl``
-    when it is installed (a threaded dot product adds its partial sums in another order:
-    the last bits of the iterates may differ from a threaded run)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        from contextlib import nullcontext
-
-        return nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
-
-
 def _rows(A: sp.csr_matrix, k: int) -> sp.csr_matrix:
     """The first k rows of A, without a copy when that is all of them."""
     return A if k == A.shape[0] else A[:k]
@@ -338,7 +323,7 @@ def _gmres(A, b, M, rtol, what):
     def cb(pr_norm):
         history.append(float(pr_norm))
 
-    with _one_blas_thread():  # (also when called directly)
+    with one_blas_thread():  # (also when called directly)
         z, info = spla.gmres(
             A,
             b,
@@ -465,7 +450,7 @@ def solve_steady(
         its, name = 0, "direct"
     else:
         t1 = t0
-        with _one_blas_thread():
+        with one_blas_thread():
             # built once, used by either path
             inverse = viscous_inverse(d) if d.ps.n_side >= 5 else None
             if inverse is not None and inverse[1]:

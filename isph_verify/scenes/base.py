@@ -22,6 +22,25 @@ def from_rest(scene, x_fluid: np.ndarray):
     return
 
 
+# scene keys every scene reads, and those of scenes with walls (their ``uses``)
+COMMON_KEYS = frozenset(
+    {
+        "n",
+        "h_over_dx",
+        "kernel",
+        "mode",
+        "courant",
+        "t_end",
+        "steady_tol",
+        "eta_over_h",
+        "pressure_gauge",
+        "snapshots",
+        "operators",
+    }
+)
+WALL_KEYS = frozenset({"wall_method", "fictitious_distance", "shepard", "solver", "wall_velocity"})
+
+
 @dataclass(frozen=True)
 class SceneKind:
     """A scene kind.

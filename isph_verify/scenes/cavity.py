@@ -12,7 +12,7 @@ import numpy as np
 
 from ..kernels import get_kernel
 from ..lattice import cavity_lattice, dummy_layers
-from .base import SceneKind
+from .base import COMMON_KEYS, WALL_KEYS, SceneKind
 
 
 def lid_profile(x: np.ndarray, profile: str) -> np.ndarray:
@@ -54,27 +54,5 @@ CAVITY = SceneKind(
     particles=particles,
     wall_velocity=wall_velocity,
     models=models,
-    uses=frozenset(
-        {
-            "n",
-            "h_over_dx",
-            "kernel",
-            "wall_method",
-            "mode",
-            "lid_speed",
-            "courant",
-            "t_end",
-            "steady_tol",
-            "corner",
-            "eta_over_h",
-            "fictitious_distance",
-            "shepard",
-            "pressure_gauge",
-            "solver",
-            "snapshots",
-            "lid_profile",
-            "wall_velocity",
-            "operators",
-        }
-    ),
+    uses=COMMON_KEYS | WALL_KEYS | {"lid_speed", "corner", "lid_profile"},
 )

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from ..kernels import get_kernel
 from ..lattice import channel_lattice, dummy_layers
-from .base import SceneKind, scene_force, uniform_force, walls_at_rest
+from .base import COMMON_KEYS, WALL_KEYS, SceneKind, scene_force, uniform_force, walls_at_rest
 from .exact import Poiseuille
 
 DEFAULT_FORCE = (12.0, 0.0)
@@ -56,25 +56,5 @@ CHANNEL = SceneKind(
     models=models,
     body_force=body_force,
     exact=exact,
-    uses=frozenset(
-        {
-            "n",
-            "h_over_dx",
-            "kernel",
-            "wall_method",
-            "mode",
-            "courant",
-            "t_end",
-            "steady_tol",
-            "eta_over_h",
-            "fictitious_distance",
-            "shepard",
-            "pressure_gauge",
-            "solver",
-            "snapshots",
-            "wall_velocity",
-            "operators",
-            "body_force",
-        }
-    ),
+    uses=COMMON_KEYS | WALL_KEYS | {"body_force"},
 )

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..lattice import periodic_lattice
-from .base import SceneKind
+from .base import COMMON_KEYS, SceneKind
 from .exact import TaylorGreen
 
 
@@ -70,20 +70,5 @@ TAYLOR_GREEN = SceneKind(
     body_force=body_force,
     exact=exact,
     initial=initial,
-    uses=frozenset(
-        {
-            "n",
-            "h_over_dx",
-            "kernel",
-            "mode",
-            "courant",
-            "t_end",
-            "steady_tol",
-            "eta_over_h",
-            "pressure_gauge",
-            "snapshots",
-            "operators",
-            "body_force",
-        }
-    ),
+    uses=COMMON_KEYS | {"body_force"},
 )

@@ -42,14 +42,7 @@ def _option(law: dict, target: float | None, n_fixed: int | None = None) -> dict
         n = max(n, _anchored_n(law, target))
     else:
         n = n_fixed
-    meas = [
-        m
-        for m in law["measured"]
-        if target is not None
-        and m["error"] is not None
-        and math.isfinite(m["error"])
-        and m["error"] <= target
-    ]
+    meas = [m for m in _finite_measured(law) if target is not None and m["error"] <= target]
     best = min(meas, key=lambda m: m["n"]) if meas else None
     if best is not None and (not math.isfinite(n) or best["n"] <= n):
         return {
@@ -111,16 +104,14 @@ def _option(law: dict, target: float | None, n_fixed: int | None = None) -> dict
     }
 
 
+def _finite_measured(law: dict) -> list[dict]:
+    """The law's measured runs with a finite error (a null error is "not measurable")."""
+    return [m for m in law["measured"] if m["error"] is not None and math.isfinite(m["error"])]
+
+
 def _largest_missed(law: dict, target: float | None):
     """The measured point of largest N whose error missed ``target`` (None if none)."""
-    missed = [
-        m
-        for m in law["measured"]
-        if target is not None
-        and m["error"] is not None
-        and math.isfinite(m["error"])
-        and m["error"] > target
-    ]
+    missed = [m for m in _finite_measured(law) if target is not None and m["error"] > target]
     return max(missed, key=lambda m: m["n"]) if missed else None
 
 
@@ -139,11 +130,7 @@ def _anchored_n(law: dict, target: float | None) -> float:
 def _anchored_error(law: dict, n: int) -> float:
     """The error at ``n`` by the law's order from the largest measured run below ``n``."""
     p = law.get("error_order")
-    below = [
-        m
-        for m in law["measured"]
-        if m["n"] < n and m["error"] is not None and math.isfinite(m["error"])
-    ]
+    below = [m for m in _finite_measured(law) if m["n"] < n]
     if not below or p is None or not math.isfinite(p):
         return math.nan
     m = max(below, key=lambda m: m["n"])

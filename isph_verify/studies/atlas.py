@@ -585,18 +585,17 @@ def _size_point_estimate(n: int) -> dict:
     """A size point costs one steady solve (the plan's estimate), or nothing when the plan
     refuses it for memory (N = 4000): the engine's order and ETA use this. Its memory stays
     0 here: the refusal is the point's own finding, not the engine's."""
-    from ..isph.plan import estimate
     from ..resources import available_memory_gb
-    from ..scene import make_scene
+    from .producers import run_estimate
 
     try:
-        e = estimate(make_scene(n=n))
+        e = run_estimate({"n": n})
     except InputError:
         return {"time_s": 0.1, "memory_gb": 0.0}
     avail = available_memory_gb()
     if avail is not None and e["memory_gb"] > avail:
         return {"time_s": 0.1, "memory_gb": 0.0}
-    return {"time_s": 0.1 + e["build_s"] + e["solve_s"], "memory_gb": 0.0}
+    return {"time_s": 0.1 + e["time_s"], "memory_gb": 0.0}
 
 
 register_producer(
