@@ -151,9 +151,29 @@ def test_unconverged_eigensolve_is_not_a_pass(monkeypatch):
     monkeypatch.setattr(st, "ARPACK_MAXITER", 1)
     monkeypatch.setattr(st, "ARPACK_NCV", 4)
     monkeypatch.setattr(st, "POWER_STEPS", 5)
+    monkeypatch.setattr(st, "DENSE_MAX", 0)  # the ARPACK path, and no dense fallback
+    monkeypatch.setattr(st, "DENSE_FALLBACK_MAX", 0)
     d = build(make_scene(n=10, mode="march", courant=0.2))
     with pytest.raises(NumericalError, match="did not converge"):
         st.check_time_step(d, 0.2)
+
+
+@pytest.mark.parametrize("h,method", [(1.2, 1), (1.0, 2), (2.5, 3)])
+def test_dense_spectrum_equals_arpack(monkeypatch, h, method):
+    """The dense path (LAPACK geev on the formed step) and ARPACK (implicitly restarted
+    Arnoldi) are independent: their spectral radii at the same C agree to ARPACK_TOL with a
+    margin (1e-7); the ARPACK run must have converged for the comparison to mean anything."""
+    d, system, _ = discretise(make_scene(n=10, h_over_dx=h, wall_method=method, mode="march"))
+    op = st.StepOperator(d, system)
+    c = 0.8 * st.viscous_courant(d)
+    dense = st.spectral_radius(op, c)
+    assert dense["method"] == "dense" and op.size <= st.DENSE_MAX
+    monkeypatch.setattr(st, "DENSE_MAX", 0)
+    monkeypatch.setattr(st, "DENSE_FALLBACK_MAX", 0)
+    arpack = st.spectral_radius(op, c)
+    assert arpack["method"] == "arpack" and arpack["converged"]
+    assert abs(dense["rho"] - arpack["rho"]) <= 1e-7 * arpack["rho"]
+    assert abs(dense["rho_left"] - arpack["rho_left"]) <= 1e-7 * arpack["rho_left"]
 
 
 @pytest.mark.parametrize("n,h,method", [(10, 1.2, 1), (20, 1.0, 1), (10, 1.0, 2), (10, 1.0, 3)])

@@ -25,9 +25,20 @@ rho = the larger of the two moduli. ``v0`` is seeded: for the left end the check
 seeded random part of 30% (generic: a start vector inside one symmetry class of the cavity
 never sees the other classes; the old prediction's v0 = ones missed the largest eigenvalue of
 the viscous block this way, 0.3749 instead of 0.3716 at N = 20). If ARPACK does not
-converge, a power iteration of ``POWER_STEPS`` steps estimates rho, and the result says so
-(``converged = False``, ``method = "power"``): its estimate (||S^k v|| / ||v||)^(1/k) is a lower
-estimate of rho for a generic v, not a bound, and the guard then treats C as unverified.
+converge on a state of at most ``DENSE_FALLBACK_MAX`` unknowns, the whole spectrum is computed
+densely instead (below); beyond that a power iteration of ``POWER_STEPS`` steps estimates rho,
+and the result says so (``converged = False``, ``method = "power"``): its estimate
+(||S^k v|| / ||v||)^(1/k) is a lower estimate of rho for a generic v, not a bound, and the guard
+then treats C as unverified.
+
+Small states (at most ``DENSE_MAX`` unknowns, N = 10 with any wall method) take the dense path
+from the start: S is formed column by column (one step per unit vector) and LAPACK's
+``geev`` (``numpy.linalg.eig``) gives every eigenvalue, so rho and the left end are exact to
+rounding and need no start vector (``method = "dense"``). Found by measurement: at N = 10,
+h = 2.5 dx, Method 3, the limit search's left end is a near-degenerate cluster on which
+ARPACK took 33,071 matvecs and converged or not depending on the last bits of its input (the
+serial atlas failed the point where a worker process passed it); the dense spectrum costs
+about 250 matvecs per evaluation there.
 """
 
 from __future__ import annotations
@@ -44,6 +55,8 @@ ARPACK_TOL = 1e-8  # relative accuracy of the Ritz values
 ARPACK_NCV = 40
 ARPACK_MAXITER = 400  # restarts
 POWER_STEPS = 400
+DENSE_MAX = 600  # states up to this size: the whole spectrum by LAPACK from the start
+DENSE_FALLBACK_MAX = 3000  # ... and up to this size when ARPACK does not converge
 RHO_TOL = 1e-6  # rho <= 1 + RHO_TOL counts as stable (ARPACK_TOL with a margin)
 LIMIT_RTOL = 1e-4  # relative width of the bracket of the stable limit
 LEFT_SHIFT = 0.5
@@ -153,6 +166,17 @@ def _largest(A, v0, shift):
     return complex(np.exp(log_growth / max(steps, 1))), v, False
 
 
+def _dense_ends(op: StepOperator, courant: float):
+    """Every eigenvalue of S(C) by LAPACK (the matrix formed one step per unit vector):
+    (the eigenvalue farthest from ``LEFT_SHIFT``, its eigenvector, the largest in modulus)."""
+    with one_blas_thread():
+        S = np.column_stack([op.apply(e, courant) for e in np.eye(op.size)])
+        lam, vecs = np.linalg.eig(S)
+    i_left = int(np.argmax(np.abs(lam - LEFT_SHIFT)))
+    v = vecs[:, i_left]
+    return complex(lam[i_left]), np.real(v) + np.imag(v), complex(lam[np.argmax(np.abs(lam))])
+
+
 def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool = False) -> dict:
     """rho(S(C)) by ARPACK (module docstring).
 
@@ -175,14 +199,25 @@ def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool =
         ``seconds``, and ``vector`` (the left eigenvector, for warm starts; not JSON).
     """
     t0, m0 = time.perf_counter(), op.matvecs
-    v0 = op.seed() if v0 is None else v0
-    lam_l, vec, ok_l = _largest(op.linear_operator(courant, LEFT_SHIFT), v0, LEFT_SHIFT)
-    lam, ok = lam_l, ok_l
+    method = "arpack"
+    if op.size <= DENSE_MAX:
+        lam_l, vec, lam_r = _dense_ends(op, courant)
+        ok, method = True, "dense"
+    else:
+        v0 = op.seed() if v0 is None else v0
+        lam_l, vec, ok = _largest(op.linear_operator(courant, LEFT_SHIFT), v0, LEFT_SHIFT)
+        lam_r = None
+        if not left_only and ok:
+            lam_r, _, ok = _largest(op.linear_operator(courant), op.smooth_seed(), 0.0)
+        if not ok and op.size <= DENSE_FALLBACK_MAX:
+            lam_l, vec, lam_r = _dense_ends(op, courant)
+            ok, method = True, "dense"
+        elif not ok:
+            method = "power"
+    lam = lam_l
     rho_lm = None
-    if not left_only:
-        lam_r, _, ok_r = _largest(op.linear_operator(courant), op.smooth_seed(), 0.0)
+    if not left_only and lam_r is not None:
         rho_lm = abs(lam_r)
-        ok = ok_l and ok_r
         if abs(lam_r) > abs(lam_l):
             lam = lam_r
     return {
@@ -192,7 +227,7 @@ def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool =
         "rho_lm": rho_lm,
         "eigenvalue": [lam.real, lam.imag],
         "converged": ok,
-        "method": "arpack" if ok else "power",
+        "method": method,
         "matvecs": op.matvecs - m0,
         "seconds": time.perf_counter() - t0,
         "vector": vec,
