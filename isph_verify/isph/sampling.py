@@ -41,6 +41,12 @@ def lattice_grid(ps, values_fw: np.ndarray) -> np.ndarray:
     return grid
 
 
+def check_finite(values_fw: np.ndarray) -> None:
+    """Refuse a field with NaN (a diverged run) before it is interpolated."""
+    if np.isnan(values_fw).any():
+        raise InputError("fields: NaN in the solution; the run diverged")
+
+
 def sample(
     ps, values_fw: np.ndarray, points: np.ndarray, method: str = "cubic", scattered: bool = False
 ) -> np.ndarray:
@@ -62,8 +68,7 @@ def sample(
     -------
     (m,) or (m, k) array
     """
-    if np.isnan(values_fw).any():
-        raise InputError("fields: NaN in the solution; the run diverged")
+    check_finite(values_fw)
     if scattered:
         return _sample_scattered(ps, values_fw, np.asarray(points, dtype=float), method)
     if getattr(ps, "period", None) is not None:
@@ -165,20 +170,36 @@ def _triangulation(ps, nE: int):
 
 
 def _sample_scattered(ps, values_fw, pts, method):
+    return scattered_interpolant(ps, values_fw, method)(pts)
+
+
+def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
+    """The scattered-data interpolant of fluid + wall values on a disordered set, as a
+    function of (m, 2) points (wrapped into a period, clipped to the unit square otherwise).
+
+    Building it is the expensive part (the triangulation, cached on the set, and the
+    Clough-Tocher gradient estimation over every vertex); evaluating it is cheap and pointwise,
+    so a caller that samples the same values at several point sets keeps it (the same bits as
+    one call per point set)."""
     from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
 
     tri, idx = _triangulation(ps, len(values_fw))
-    pts = np.array(pts, dtype=float)
-    for c, length in enumerate(ps.period or ()):
-        if length:  # wrap into the period of the particles' own coordinates
-            lo = ps.x[: len(values_fw), c].min()
-            pts[:, c] = lo + np.mod(pts[:, c] - lo, length)
-        else:
-            pts[:, c] = np.clip(pts[:, c], 0.0, 1.0)
-    if not ps.period:
-        pts = np.clip(pts, 0.0, 1.0)
     cls = LinearNDInterpolator if method == "linear" else CloughTocher2DInterpolator
-    out = cls(tri, values_fw[idx])(pts)
-    if np.isnan(out).any():  # outside the hull: cannot happen with walls on the boundary
-        raise InputError("points: outside the particle set's hull (no wall particles there)")
-    return out
+    interp = cls(tri, values_fw[idx])
+    lo = ps.x[: len(values_fw)].min(axis=0)
+
+    def evaluate(points):
+        pts = np.array(points, dtype=float)
+        for c, length in enumerate(ps.period or ()):
+            if length:  # wrap into the period of the particles' own coordinates
+                pts[:, c] = lo[c] + np.mod(pts[:, c] - lo[c], length)
+            else:
+                pts[:, c] = np.clip(pts[:, c], 0.0, 1.0)
+        if not ps.period:
+            pts = np.clip(pts, 0.0, 1.0)
+        out = interp(pts)
+        if np.isnan(out).any():  # outside the hull: cannot happen with walls on the boundary
+            raise InputError("points: outside the particle set's hull (no wall particles there)")
+        return out
+
+    return evaluate

@@ -50,9 +50,16 @@ class Solution:
     def evaluate(self, points):
         """u, v, p at arbitrary points in the cavity (cubic interpolation on the lattice)."""
         u, v, p = self.fields_fw()
-        vals = sampling.sample(
-            self.d.ps, np.column_stack([u, v, p]), points, scattered=not self.d.on_lattice
-        )
+        values = np.column_stack([u, v, p])
+        if self.d.on_lattice:
+            vals = sampling.sample(self.d.ps, values, points)
+        else:
+            # the scattered interpolant of these fields, built once (the centreline record
+            # samples two lines: at 400 x 400 its gradient estimation is 0.7 s per build)
+            if self.__dict__.get("_interpolant") is None:
+                sampling.check_finite(values)
+                self.__dict__["_interpolant"] = sampling.scattered_interpolant(self.d.ps, values)
+            vals = self.__dict__["_interpolant"](np.asarray(points, dtype=float))
         return vals[:, 0], vals[:, 1], vals[:, 2]
 
 
