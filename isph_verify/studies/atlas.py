@@ -53,7 +53,8 @@ def _points_quick() -> list[dict]:
     ]
     pts += [{"group": "observed", "n": 10, "h_over_dx": 1.2, "wall_method": 1}]
     pts += [{"group": "courant", "n": 20, "courant": c} for c in (0.01, 0.1, 0.25)]
-    pts += [{"group": "courant", "n": 20, "courant": 0.5, "mode": "march"}]
+    # marches above and below the exact limit of a case that has its limit point above
+    pts += [{"group": "courant", "n": 10, "courant": c, "mode": "march"} for c in (0.3, 0.5)]
     pts += [{"group": "n", "n": n} for n in (3, 10, 40)]
     pts += [{"group": "n", "n": 4000}]
     pts += [{"group": "eta", "n": 20, "eta_over_h": e} for e in (0.0, 1.0)]
@@ -187,6 +188,11 @@ def points(profile: str) -> list[dict]:
     if profile not in PROFILES:
         raise InputError(f"--profile: unknown {str(profile)[:80]!r}; valid: quick, full")
     return PROFILES[profile]()
+
+
+def scene_of(params: dict, **extra):
+    """The Scene of an atlas point (its scene keys, defaults filled; ``extra`` overrides)."""
+    return _scene(params, **extra)
 
 
 def _scene(params: dict, **extra):

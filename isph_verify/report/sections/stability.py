@@ -169,6 +169,20 @@ def _heatmap(st: dict) -> str:
     return to_data_uri(fig)
 
 
+def _case_key(params: dict) -> str:
+    """The case of an atlas point without its group, Courant number and mode, defaults
+    filled (a ``courant`` march point and the ``limit`` point of the same case share it)."""
+    import json
+
+    from ...studies.atlas import scene_of
+
+    keys = {k: v for k, v in params.items() if k not in ("group", "courant", "mode")}
+    scene = scene_of(keys).as_dict()
+    for k in ("courant", "mode", "dt", "dt_physical", "steady_tol", "snapshots"):
+        scene.pop(k, None)  # the march's own settings, not the case
+    return json.dumps(scene, sort_keys=True, default=str)
+
+
 def _variant(params: dict) -> str:
     """The wall-velocity closure, operator set and arrangement of an atlas point."""
     arr = (
@@ -327,21 +341,43 @@ def _atlas(sec, results, checks):
             [rec],
         )
     )
-    above = [
-        p for p in pts if p["params"]["group"] == "courant" and p["params"].get("mode") == "march"
+    # each march at a given C against the exact limit of the same case (its ``limit`` point):
+    # above it the guard must refuse, at or below it the march must run
+    limits = {
+        _case_key(p["params"]): p["max_courant"]
+        for p in pts
+        if p["params"]["group"] == "limit" and "max_courant" in p
+    }
+    marches = [
+        (p, limits.get(_case_key(p["params"])))
+        for p in pts
+        if p["params"]["group"] == "courant" and p["params"].get("mode") == "march"
     ]
-    ok_above = all(p["outcome"] == "refused" for p in above)
+    above = [p for p, c in marches if c is not None and p["params"]["courant"] > c]
+    below = [p for p, c in marches if c is not None and p["params"]["courant"] <= c]
     checks.append(
         b.check(
             "atlas: marches above the exact limit are refused",
             "stability",
             f"{sum(p['outcome'] == 'refused' for p in above)} of {len(above)}",
             "refused (exit 2)",
-            bool(above) and ok_above,
+            bool(above) and all(p["outcome"] == "refused" for p in above),
             [],
             [rec],
         )
     )
+    if below:
+        checks.append(
+            b.check(
+                "atlas: marches at or below the exact limit run",
+                "stability",
+                f"{sum(p['outcome'] in ('works', 'degrades') for p in below)} of {len(below)}",
+                "none refused or failed",
+                all(p["outcome"] in ("works", "degrades") for p in below),
+                [],
+                [rec],
+            )
+        )
     st = rec["stability_map"]
     if st["h_over_dx"]:
         sec.add(
