@@ -248,3 +248,37 @@ def test_projection_never_amplifies_at_the_default_regularisation():
                 lim = vn.symbol_limit(kernel, h, eta, grid=65)
                 assert lim["max_courant"] == lim["viscous_courant"]
     assert vn.symbol_limit("wendland2", 2.0, 1.0, grid=65)["max_courant"] == 0.0
+
+
+def _grows(keys: dict, courant: float, steps: int = 600) -> bool:
+    """The homogeneous march (lid at rest) from a seeded random field grows over its second
+    half: an observation independent of the eigen-solvers."""
+    d, system, _ = discretise(make_scene(**keys, mode="march", courant=courant))
+    d.u_b[:] = 0.0
+    u0 = np.random.default_rng(3).standard_normal((d.nF, 2))
+    half = march(d, system, t_end=(steps // 2) * d.dt, steady_tol=0.0, u0=u0)
+    full = march(d, system, t_end=(steps // 2) * d.dt, steady_tol=0.0, u0=half.u, p0=half.p)
+    return bool(np.linalg.norm(full.u) > np.linalg.norm(half.u))
+
+
+@pytest.mark.verification
+def test_jittered_paper_operators_amplify_as_the_step_vanishes():
+    """The paper's operators on a jittered set (N = 20, jitter 0.2, h = 1.2 dx): the step
+    amplifies as C -> 0 (rho = 1.008 at C = 1e-3 x the viscous limit, measured), so the stable
+    set is a window [min_courant, max_courant], not [0, max_courant]. Checked by marching: a
+    C well below the window's lower end grows, one inside the window decays."""
+    keys = {"n": 20, "arrangement": "jittered", "jitter": 0.2, "h_over_dx": 1.2, "seed": 0}
+    d, system, _ = discretise(make_scene(**keys, mode="march"))
+    lim = st.max_stable_courant(st.StepOperator(d, system))
+    assert not lim["stable_to_zero"] and lim["rho_small_courant"] > 1.0 + 1e-3
+    assert 0.0 < lim["min_courant"] < 0.5 * lim["max_courant"]
+    assert _grows(keys, lim["min_courant"] / 4)
+    assert not _grows(keys, 0.5 * lim["max_courant"])
+
+
+def test_lattice_limits_are_stable_to_zero():
+    """On the lattice the stable set reaches C -> 0 (rho <= 1 at 1e-3 x the viscous limit)."""
+    d, system, _ = discretise(make_scene(n=10, h_over_dx=1.2, mode="march"))
+    lim = st.max_stable_courant(st.StepOperator(d, system))
+    assert lim["stable_to_zero"] and lim["min_courant"] == 0.0
+    assert lim["rho_small_courant"] <= 1.0 + st.RHO_TOL

@@ -253,8 +253,12 @@ def max_stable_courant(
     dict
         ``max_courant`` (the stable end of the bracket), ``unstable_courant`` (the other end),
         ``evaluations``, ``matvecs``, ``seconds``, ``converged`` (every ARPACK run converged),
-        ``rho_at_max`` (the full rho at ``max_courant``; if the largest eigenvalue there were
-        not the left one and exceeded 1, no C would be stable and ``max_courant`` is 0).
+        ``rho_at_max`` (the full rho at ``max_courant``); when the whole spectrum is unstable
+        where the left end is not, a scan of the full rho below it (``SCAN``) and a bisection
+        give the largest stable C (0 if none). ``rho_small_courant`` (rho at
+        ``small_courant`` = ``SMALL_COURANT`` x the viscous limit), ``stable_to_zero`` and
+        ``min_courant``: the stable set is [``min_courant``, ``max_courant``] (0 when stable
+        to zero), the lower end bisected to ``WINDOW_RTOL``.
     """
     t0, m0 = time.perf_counter(), op.matvecs
     evals, ok_all = [], True
@@ -277,13 +281,17 @@ def max_stable_courant(
         f_hi = f(hi)
         if hi > 1e3 * c0:
             raise NumericalError(f"stability: no unstable C found up to {hi:.3g}")
+    top = hi  # unstable on the left end: the scan for a window starts below it
     lo = min(0.9 * c0, 0.9 * hi)
     f_lo = f(lo)
     while f_lo > 0:
         hi, f_hi = lo, f_lo
         lo *= 0.25
         f_lo = f(lo)
-        if lo < 1e-4 * c0:  # no stable step (e.g. a closure that grows at every C)
+        if lo < 1e-4 * c0:  # no stable left end below hi: a window elsewhere, or none
+            window = _scan_stable(op, top, c0, evals)
+            if window is not None:
+                return _window_result(op, window, c0, evals, t0, m0, ok_all, rtol)
             return {
                 "max_courant": 0.0,
                 "unstable_courant": lo,
@@ -314,9 +322,17 @@ def max_stable_courant(
             side = 1
     final = spectral_radius(op, lo)
     ok_all &= final["converged"]
-    c_max = lo if final["rho"] <= 1.0 + RHO_TOL else 0.0
-    return {
-        "max_courant": c_max,
+    if final["rho"] > 1.0 + RHO_TOL:
+        # another part of the spectrum grows where the left end is stable: the stable set is
+        # not [0, C_left]; look for the stable C below it with the whole spectral radius
+        window = _scan_stable(op, lo, c0, evals)
+        if window is None:
+            out = _no_stable(evals, op, m0, t0, ok_all, rtol, lo, final["rho"])
+            out["method"] = "no C with rho <= 1 below the left end's limit (full-rho scan)"
+            return out
+        return _window_result(op, window, c0, evals, t0, m0, ok_all, rtol)
+    out = {
+        "max_courant": lo,
         "unstable_courant": hi,
         "rho_at_max": final["rho"],
         "evaluations": [[c, r] for c, r in evals],
@@ -324,6 +340,104 @@ def max_stable_courant(
         "seconds": time.perf_counter() - t0,
         "converged": bool(ok_all),
         "method": "illinois regula falsi on rho_left(C) = 1 (ARPACK)",
+        "rtol": rtol,
+    }
+    out.update(_lower_end(op, lo, c0, evals))
+    out["evaluations"] = [[c, r] for c, r in evals]
+    out["matvecs"], out["seconds"] = op.matvecs - m0, time.perf_counter() - t0
+    return out
+
+
+# The stable set of C need not be an interval [0, C_max]: with the paper's operators on a
+# jittered set the projection alone amplifies (rho(S) -> 6.4 as C -> 0 at N = 100, jitter
+# 0.2, h = 1.2 dx) and only the viscous damping of the amplified grid-scale modes makes a
+# window of C near the viscous limit stable. Hence every limit also reports rho at
+# SMALL_COURANT x the viscous limit, and when that is above 1 the window's lower end.
+SMALL_COURANT = 1e-3
+SCAN = (0.97, 0.93, 0.88, 0.8, 0.7, 0.55, 0.4, 0.25, 0.1, 0.03, 0.01, 0.001)  # x the top
+WINDOW_RTOL = 0.01  # relative width of a window edge found by bisection on the full rho
+LOWER_RTOL = 0.05  # ... of the lower end (a log-scale bisection over up to three decades)
+
+
+def _stable(op, c, evals) -> bool:
+    """rho(S(C)) <= 1 + RHO_TOL; an unconverged eigen-solve counts as unstable (unverified)."""
+    r = spectral_radius(op, c)
+    evals.append((c, r["rho"]))
+    return bool(r["converged"] and r["rho"] <= 1.0 + RHO_TOL)
+
+
+def _bisect_edge(op, stable_c, unstable_c, evals, log=False, rtol=WINDOW_RTOL):
+    """The stable end of a bracket [stable_c, unstable_c] (either order) narrowed on the full
+    rho to ``rtol`` (on a log scale when the bracket spans decades)."""
+    a, b = stable_c, unstable_c
+    while abs(b - a) > rtol * min(a, b):
+        m = np.sqrt(a * b) if log else 0.5 * (a + b)
+        if _stable(op, m, evals):
+            a = m
+        else:
+            b = m
+    return a, b
+
+
+def _scan_stable(op, top, c0, evals):
+    """The largest stable C below ``top`` on the ``SCAN`` grid and its refined upper edge,
+    (stable C, unstable C above it), or None when no grid point is stable."""
+    prev = top
+    for f in SCAN:
+        c = f * top
+        if c < SMALL_COURANT * c0 * 0.999:
+            break
+        if _stable(op, c, evals):
+            return _bisect_edge(op, c, prev, evals)
+        prev = c
+    return None
+
+
+def _lower_end(op, c_max, c0, evals) -> dict:
+    """rho as C -> 0 (at ``SMALL_COURANT`` x the viscous limit) and, when that is unstable,
+    the lower end of the stable window below ``c_max``."""
+    c_small = SMALL_COURANT * c0
+    r = spectral_radius(op, c_small)
+    evals.append((c_small, r["rho"]))
+    out = {
+        "small_courant": float(c_small),
+        "rho_small_courant": float(r["rho"]),
+        "stable_to_zero": bool(r["rho"] <= 1.0 + RHO_TOL),
+        "min_courant": 0.0,
+    }
+    if not out["stable_to_zero"] and c_max > c_small:
+        lo_stable, _ = _bisect_edge(op, c_max, c_small, evals, log=True, rtol=LOWER_RTOL)
+        out["min_courant"] = float(lo_stable)
+    return out
+
+
+def _window_result(op, window, c0, evals, t0, m0, ok_all, rtol) -> dict:
+    c_max, c_unstable = window
+    out = {
+        "max_courant": c_max,
+        "unstable_courant": c_unstable,
+        "rho_at_max": [r for c, r in evals if c == c_max][-1],
+        "evaluations": [[c, r] for c, r in evals],
+        "converged": bool(ok_all),
+        "method": "full-rho scan and bisection (the left end's limit is not the whole "
+        f"spectrum's); edge to {WINDOW_RTOL:g}",
+        "rtol": WINDOW_RTOL,
+    }
+    out.update(_lower_end(op, c_max, c0, evals))
+    out["evaluations"] = [[c, r] for c, r in evals]
+    out["matvecs"], out["seconds"] = op.matvecs - m0, time.perf_counter() - t0
+    return out
+
+
+def _no_stable(evals, op, m0, t0, ok_all, rtol, c_unstable, rho) -> dict:
+    return {
+        "max_courant": 0.0,
+        "unstable_courant": c_unstable,
+        "rho_at_max": rho,
+        "evaluations": [[c, r] for c, r in evals],
+        "matvecs": op.matvecs - m0,
+        "seconds": time.perf_counter() - t0,
+        "converged": bool(ok_all),
         "rtol": rtol,
     }
 
@@ -387,15 +501,30 @@ def check_time_step(d, courant: float, system=None) -> dict:
         lim = max_stable_courant(op, c_hi=courant)
         c_max = lim["max_courant"]
         if c_max == 0.0:
+            above = max_stable_courant(op)  # a window of stable steps above the given C?
+            if above["max_courant"] > courant:
+                raise InputError(
+                    f"courant: C = {courant:g} is unstable (spectral radius of the step "
+                    f"operator {r['rho']:.6g} > 1) and so is every smaller C: this set's "
+                    f"stable steps are C in [{above['min_courant']:.4g}, "
+                    f"{above['max_courant']:.6g}] (the step amplifies as C -> 0: spectral "
+                    f"radius {above['rho_small_courant']:.4g} at C = "
+                    f"{above['small_courant']:.3g})"
+                )
             raise InputError(
                 f"courant: no time step is stable for this scene (spectral "
                 f"radius of the step operator {r['rho']:.6g} > 1 at C = "
                 f"{courant:g} and above 1 down to C = {lim['unstable_courant']:.3g})"
                 "; use --mode steady"
             )
+        window = (
+            f"C <= {c_max:.6g}"
+            if lim.get("stable_to_zero", True)
+            else f"C in [{lim['min_courant']:.4g}, {c_max:.6g}] only"
+        )
         raise InputError(
             f"courant: C = {courant:g} exceeds the stable limit of the step "
-            f"operator, C <= {c_max:.6g} (spectral radius {r['rho']:.6g} > 1 at "
+            f"operator, {window} (spectral radius {r['rho']:.6g} > 1 at "
             f"C = {courant:g}; dt <= {c_max * d.ps.dx**2:.6g} L^2/nu at "
             f"n = {d.ps.n_side})"
         )

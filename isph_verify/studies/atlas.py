@@ -264,6 +264,9 @@ def _limit(d, system) -> dict:
         "viscous_courant": viscous_courant(d),
         "symbol_courant": sym["max_courant"],
         "rho_at_max": lim["rho_at_max"],
+        # the stable set is [min_courant, max_courant]: 0 unless the step amplifies as C -> 0
+        "min_courant": lim.get("min_courant", 0.0),
+        "rho_small_courant": lim.get("rho_small_courant"),
         "limit_converged": lim["converged"],
         "limit_matvecs": lim["matvecs"],
         "timings": {"limit_s": time.perf_counter() - t0},

@@ -311,13 +311,15 @@ def cost(params: dict) -> dict:
     -------
     dict
         ``rows``: one per operator set with ``build_s``, ``solve_s``, ``nnz`` (V, L, Gx, Dx),
-        ``build_peak_mb`` (tracemalloc), ``predicted_max_courant``, ``iterations``, ``solver``.
+        ``build_peak_mb`` (tracemalloc), ``predicted_max_courant`` and ``min_courant`` (the
+        stable window of the march's C, ``stability.max_stable_courant``),
+        ``rho_small_courant``, ``iterations``, ``solver``.
     """
     import tracemalloc
 
     from ..isph.discretisation import build
     from ..isph.solve import solve
-    from ..isph.stability import predicted_max_courant
+    from ..isph.stability import StepOperator, max_stable_courant
     from ..isph.walls import system_for
     from ..scene import make_scene
 
@@ -342,6 +344,7 @@ def cost(params: dict) -> dict:
         t1 = time.perf_counter()
         sol = solve(scene, (d, system, {"build_s": build_s}))
         solve_s = time.perf_counter() - t1
+        lim = max_stable_courant(StepOperator(d, system))
         rows.append(
             {
                 "operators": ops,
@@ -349,7 +352,11 @@ def cost(params: dict) -> dict:
                 "solve_s": solve_s,
                 "nnz": int(d.V.nnz + d.L.nnz + d.Gx.nnz + d.Gy.nnz + d.Dx.nnz + d.Dy.nnz),
                 "build_peak_mb": peak / 2**20,
-                "predicted_max_courant": float(predicted_max_courant(d)),
+                "predicted_max_courant": float(lim["max_courant"]),
+                # the stable set is [min_courant, max_courant]; min_courant > 0 when the step
+                # amplifies as C -> 0 (rho at small C above 1: stability.SMALL_COURANT)
+                "min_courant": float(lim.get("min_courant", 0.0)),
+                "rho_small_courant": float(lim.get("rho_small_courant", float("nan"))),
                 "iterations": sol.info["iterations"],
                 "solver": sol.info["linear_solver"],
             }

@@ -469,6 +469,16 @@ def _taylor(sec, results, checks):
     )
 
 
+def _window(r: dict) -> str:
+    """The stable C of a cost row: its limit, or the window [a, b] and rho as C -> 0."""
+    if r.get("min_courant", 0.0) > 0.0:
+        return (
+            f"[{r['min_courant']:.3g}, {r['predicted_max_courant']:.4f}] "
+            f"(rho {r['rho_small_courant']:.3g})"
+        )
+    return f"{r['predicted_max_courant']:.4f}"
+
+
 def _cost(sec, results, checks):
     rec = results.get("disorder_cost")
     if rec is None:
@@ -481,7 +491,7 @@ def _cost(sec, results, checks):
             b.num(r["solve_s"], 3),
             r["nnz"],
             b.num(r["build_peak_mb"], 1),
-            b.num(r["predicted_max_courant"], 4),
+            _window(r),
             r["iterations"],
             r["solver"],
         ]
@@ -501,8 +511,10 @@ def _cost(sec, results, checks):
                 "solver",
             ],
             rows,
-            "Stable C: the predicted forward-Euler limit of the viscous step, "
-            "C = dt nu / dx^2 (stability.predicted_max_courant).",
+            "Stable C: the exact limit of the whole frozen step, C = dt nu / dx^2 "
+            "(stability.max_stable_courant); an interval [a, b] where the step amplifies as "
+            "C -> 0 (its spectral radius at C = 1e-3 x the viscous limit, in brackets, "
+            "exceeds 1), so that only C in [a, b] is stable.",
         )
     )
     vals = [r["predicted_max_courant"] for r in rec["rows"]]

@@ -301,6 +301,7 @@ def _atlas(sec, results, checks):
             p["params"].get("wall_method", 1),
             _variant(p["params"]),
             f"{p['max_courant']:.5f}",
+            f"{p['min_courant']:.3g}" if p.get("min_courant") else "0",
             f"{p['viscous_courant']:.5f}",
             f"{p['symbol_courant']:.5f}",
             f"{p['observed_courant']:.5f}" if "observed_courant" in p else "",
@@ -309,8 +310,9 @@ def _atlas(sec, results, checks):
     ]
     sec.add(
         b.table(
-            "Exact largest stable C (the whole step), the viscous block alone, the "
-            "periodic von Neumann symbol and, where bisected, the observed march limit",
+            "Exact largest stable C (the whole step), the smallest where the step amplifies "
+            "as C -> 0 (then only C in [C_min, C_max] is stable), the viscous block alone, "
+            "the periodic von Neumann symbol and, where bisected, the observed march limit",
             [
                 "N",
                 "scene",
@@ -319,6 +321,7 @@ def _atlas(sec, results, checks):
                 "method",
                 "dummies, operators, arrangement",
                 "exact C_max",
+                "C_min (stable from)",
                 "viscous block",
                 "periodic symbol",
                 "observed",
