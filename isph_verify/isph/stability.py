@@ -54,6 +54,7 @@ from ..resources import one_blas_thread
 ARPACK_TOL = 1e-8  # relative accuracy of the Ritz values
 ARPACK_NCV = 40
 ARPACK_MAXITER = 400  # restarts
+ARPACK_SHORT_MAXITER = 60  # restarts when the dense spectrum is the fallback
 POWER_STEPS = 400
 DENSE_MAX = 600  # states up to this size: the whole spectrum by LAPACK from the start
 DENSE_FALLBACK_MAX = 3000  # ... and up to this size when ARPACK does not converge
@@ -84,6 +85,8 @@ class StepOperator:
         self.ne = d.n - system.n_eq if self.ops.explicit else 0
         self.size = self.n2 + self.ne
         self.matvecs = 0
+        self._affine = None  # (S_0, S_1) of the dense path, formed on first use
+        self.arpack_failed = False  # set by spectral_radius: later Courant numbers go dense
 
     def apply(self, z: np.ndarray, courant: float) -> np.ndarray:
         """One homogeneous step of the state ``z`` = (u, v, dt pe) at Courant number C."""
@@ -97,6 +100,31 @@ class StepOperator:
         if not self.ops.explicit:
             return u1
         return np.concatenate([u1, dt * closure(self.ops, x, pe1, homogeneous=True)])
+
+    def dense(self, courant: float) -> np.ndarray:
+        """S(C) as a dense array (small states only: ``DENSE_FALLBACK_MAX``).
+
+        S is affine in C (module docstring: S(C) = Pi (I + C dx^2 V) with the pressures as
+        impulses), so the first call forms it at C and 2 C (one step per unit vector each)
+        and every later C costs no step: S(C) = S_0 + C S_1. The affinity is checked on a
+        seeded random vector at a third C (relative 1e-10); if it does not hold, S(C) is formed
+        directly every time."""
+        if self._affine is None:
+            eye = np.eye(self.size)
+            c1, c2 = courant, 2.0 * courant
+            s_a = np.column_stack([self.apply(e, c1) for e in eye])
+            s_b = np.column_stack([self.apply(e, c2) for e in eye])
+            s1 = (s_b - s_a) / (c2 - c1)
+            s0 = s_a - c1 * s1
+            v = np.random.default_rng(99).standard_normal(self.size)
+            c3 = 0.37 * courant
+            w = self.apply(v, c3)
+            ok = np.linalg.norm(w - (s0 + c3 * s1) @ v) <= 1e-10 * np.linalg.norm(w)
+            self._affine = (s0, s1) if ok else False
+        if self._affine is False:
+            return np.column_stack([self.apply(e, courant) for e in np.eye(self.size)])
+        s0, s1 = self._affine
+        return s0 + courant * s1
 
     def linear_operator(self, courant: float, shift: float = 0.0) -> spla.LinearOperator:
         """S(C) - shift I as a ``scipy.sparse.linalg.LinearOperator``."""
@@ -138,8 +166,12 @@ def _largest(A, v0, shift):
     """(eigenvalue of S, eigenvector, converged) of the largest |lambda - shift|.
 
     ARPACK with ``ARPACK_NCV`` Lanczos/Arnoldi vectors, retried once with twice as many; if
-    both fail, a power iteration on S itself (not on S - shift) estimates rho(S)."""
-    for ncv in (ARPACK_NCV, 2 * ARPACK_NCV):
+    both fail, a power iteration on S itself (not on S - shift) estimates rho(S). A state
+    small enough for the dense fallback (``spectral_radius``) gets one short ARPACK run
+    instead (``ARPACK_SHORT_MAXITER`` restarts): measured, the full atlas's hard cases spent
+    up to 60,000 matvecs (40 s) in ARPACK before the dense spectrum took 1-2 s."""
+    short = A.shape[0] <= DENSE_FALLBACK_MAX
+    for ncv in (ARPACK_NCV,) if short else (ARPACK_NCV, 2 * ARPACK_NCV):
         try:
             with one_blas_thread():
                 lam, vec = spla.eigs(
@@ -149,7 +181,7 @@ def _largest(A, v0, shift):
                     ncv=min(ncv, A.shape[0] - 1),
                     tol=ARPACK_TOL,
                     v0=v0,
-                    maxiter=ARPACK_MAXITER,
+                    maxiter=ARPACK_SHORT_MAXITER if short else ARPACK_MAXITER,
                 )
             return complex(lam[0]) + shift, np.real(vec[:, 0]) + np.imag(vec[:, 0]), True
         except spla.ArpackNoConvergence:
@@ -167,14 +199,14 @@ def _largest(A, v0, shift):
 
 
 def _dense_ends(op: StepOperator, courant: float):
-    """Every eigenvalue of S(C) by LAPACK (the matrix formed one step per unit vector):
-    (the eigenvalue farthest from ``LEFT_SHIFT``, its eigenvector, the largest in modulus)."""
+    """Every eigenvalue of S(C) by LAPACK (``StepOperator.dense``):
+    (the eigenvalue farthest from ``LEFT_SHIFT``, a generic start vector, the largest in
+    modulus)."""
     with one_blas_thread():
-        S = np.column_stack([op.apply(e, courant) for e in np.eye(op.size)])
-        lam, vecs = np.linalg.eig(S)
+        lam = np.linalg.eigvals(op.dense(courant))  # no eigenvectors: 2-3x cheaper
     i_left = int(np.argmax(np.abs(lam - LEFT_SHIFT)))
-    v = vecs[:, i_left]
-    return complex(lam[i_left]), np.real(v) + np.imag(v), complex(lam[np.argmax(np.abs(lam))])
+    # the vector only warm-starts ARPACK; the dense path needs none
+    return complex(lam[i_left]), op.seed(), complex(lam[np.argmax(np.abs(lam))])
 
 
 def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool = False) -> dict:
@@ -200,7 +232,8 @@ def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool =
     """
     t0, m0 = time.perf_counter(), op.matvecs
     method = "arpack"
-    if op.size <= DENSE_MAX:
+    if op.size <= DENSE_MAX or (op.arpack_failed and op.size <= DENSE_FALLBACK_MAX):
+        # (once ARPACK has failed on this operator, its other Courant numbers go dense too)
         lam_l, vec, lam_r = _dense_ends(op, courant)
         ok, method = True, "dense"
     else:
@@ -210,6 +243,7 @@ def spectral_radius(op: StepOperator, courant: float, v0=None, left_only: bool =
         if not left_only and ok:
             lam_r, _, ok = _largest(op.linear_operator(courant), op.smooth_seed(), 0.0)
         if not ok and op.size <= DENSE_FALLBACK_MAX:
+            op.arpack_failed = True
             lam_l, vec, lam_r = _dense_ends(op, courant)
             ok, method = True, "dense"
         elif not ok:
