@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import resource
 import subprocess
 import sys
@@ -40,14 +41,17 @@ class Case:
     argv: tuple = ()
     limit: Callable[[dict, dict], dict] | None = field(default=None, compare=False)
     target_rel: tuple | None = None  # (other case, factor): wall <= factor x the other's wall
+    timeout_s: float | None = None  # the case's own time limit (default: the caller's)
 
 
 CASES: dict[str, Case] = {}
 
 
-def case(name: str, target_s=None, target_gb=None, about: str = ""):
+def case(name: str, target_s=None, target_gb=None, about: str = "", timeout_s=None):
     def deco(fn):
-        CASES[name] = Case(name, fn, target_s, target_gb, about or (fn.__doc__ or "").strip())
+        CASES[name] = Case(
+            name, fn, target_s, target_gb, about or (fn.__doc__ or "").strip(), timeout_s=timeout_s
+        )
         return fn
 
     return deco
@@ -95,17 +99,20 @@ def _run_measured(cmd, root: Path, cwd, timeout: float):
     env = dict(os.environ, PYTHONPATH=str(root))
     with tempfile.TemporaryFile("w+") as fo, tempfile.TemporaryFile("w+") as fe:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=fo, stderr=fe)
+        # its own session: a timeout kills the whole group (a report's worker processes too)
+        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=fo, stderr=fe, start_new_session=True)
         deadline = t0 + timeout
         while True:
             pid, status, ru = os.wait4(proc.pid, os.WNOHANG)
             if pid:
                 break
-            if time.perf_counter() > deadline:
-                proc.kill()
+            now = time.perf_counter()
+            if now > deadline:
+                os.killpg(proc.pid, signal.SIGKILL)
                 os.wait4(proc.pid, 0)
                 return -1, "", "timeout", timeout, float("nan")
-            time.sleep(0.002)
+            # 2 ms resolution for short cases, at most 1 % of the elapsed time for long ones
+            time.sleep(min(0.05, max(0.002, 0.01 * (now - t0))))
         wall = time.perf_counter() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
         fo.seek(0)
@@ -129,6 +136,7 @@ def run_case(
     returns its record with target verdicts and, for whole-process cases, the limit."""
     c = CASES[name]
     root = Path(root or PACKAGE_ROOT)
+    timeout = max(timeout, c.timeout_s or 0.0)
     if c.argv:
         return _run_cli_case(c, root, timeout, rates)
     code, out, err, _, _ = _run_measured(

@@ -94,3 +94,28 @@ def test_compare_runs_both_revisions_and_writes_the_ratio(tmp_path):
     assert row["ratio"] == pytest.approx(row["this"]["wall_s"] / row["other"]["wall_s"])
     assert len(rec["rev_sha"]) == 40
     assert rec["rates"]["bandwidth_gb_s"] > 0
+
+
+def test_timeout_kills_the_whole_process_group(tmp_path):
+    """A case over its time limit is killed with everything it started (a report's workers):
+    the grandchild must not outlive the timeout (gone, or a zombie awaiting its reaper)."""
+    import sys
+    import time
+    from pathlib import Path
+
+    from isph_verify.benchmarking import _run_measured
+
+    pid_file = tmp_path / "grandchild.pid"
+    code = (
+        "import subprocess, sys, time\n"
+        "p = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'])\n"
+        f"open({str(pid_file)!r}, 'w').write(str(p.pid))\n"
+        "time.sleep(60)\n"
+    )
+    rc, _, err, _, _ = _run_measured([sys.executable, "-c", code], Path.cwd(), tmp_path, 3.0)
+    assert rc == -1 and err == "timeout"
+    pid = int(pid_file.read_text())
+    time.sleep(0.5)
+    status = Path(f"/proc/{pid}/status")
+    alive = status.exists() and "\nState:\tZ" not in status.read_text()
+    assert not alive

@@ -68,6 +68,7 @@ def jobs_vs_serial(profile: str) -> dict:
     "report_full_jobs2_vs_serial",
     about="report --profile full cold: serial against "
     "--jobs 2 (fresh processes and results folders), ratio >= 1.6 on 2 cores",
+    timeout_s=4 * 3600.0,  # two full reports: about 36 min on a quiet 2-core machine
 )
 def report_full_jobs2_vs_serial():
     return jobs_vs_serial("full")
