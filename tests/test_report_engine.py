@@ -74,8 +74,8 @@ def test_every_job_is_an_engine_case_and_reused(serial):
 
 def test_jobs2_bit_identical_to_serial(serial, tmp_path):
     """Every number of every result file (timings and provenance aside) is the same double
-    from two worker processes as from the serial executor. The bench producer's record is
-    wall-clock timings and the trade study's rows measured costs: excluded (volatile)."""
+    from two worker processes as from the serial executor. The disorder cost
+    rows are measured costs: excluded (volatile)."""
     folder, _ = serial
     ex = Processes(2)
     try:
@@ -87,7 +87,7 @@ def test_jobs2_bit_identical_to_serial(serial, tmp_path):
     from isph_verify.studies.cases import get_producer
 
     volatile = {e.job.producer for e in par.entries if get_producer(e.job.producer).volatile}
-    assert "bench" in volatile
+    assert volatile == {"disorder_cost"}  # the only measured-cost producer the test profile runs
     compared = 0
     for e in par.entries:
         if e.job.producer in volatile:  # measured costs (bench timings, trade's cost rows)

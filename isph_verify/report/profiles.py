@@ -24,7 +24,6 @@ _SETTINGS = {
         run_n=20,
         march_n=12,
         fem_n=16,
-        bench=["steady_n10"],
         stability=[(8, 1.0)],
         edge_n=10,
         beyond=None,
@@ -41,7 +40,6 @@ _SETTINGS = {
         run_n=50,
         march_n=25,
         fem_n=50,
-        bench=["steady_n10", "steady_n25", "steady_n50"],
         stability=[(10, 1.0), (10, 1.2), (20, 1.0), (20, 1.2)],
         edge_n=20,
         beyond=None,
@@ -63,15 +61,6 @@ _SETTINGS = {
         run_n=100,
         march_n=50,
         fem_n=128,
-        bench=[
-            "steady_n10",
-            "steady_n25",
-            "steady_n50",
-            "steady_n100",
-            "steady_n200",
-            "steady_n400",
-            "march_100",
-        ],
         stability=[(10, 1.0), (10, 1.2), (20, 1.0), (20, 1.2), (40, 1.0), (40, 1.2)],
         edge_n=20,
         beyond=dict(sizes=[25, 35, 50, 70, 100, 140, 200], ref=400),
@@ -183,7 +172,6 @@ def profile_jobs(name: str) -> list[Job]:
             for lid, poles in s["lightning_poles"].items()
         ],
         Job("fem_convergence", {"sizes": s["fem_gci"]}, "FEM reference convergence (GCI)"),
-        Job("bench", {"cases": s["bench"]}, "timings (fresh processes)"),
         Job(
             "stability", {"cases": s["stability"], "steps": 300, "rtol": 0.005}, "time-step limits"
         ),

@@ -607,6 +607,7 @@ def _size_point_estimate(n: int) -> dict:
     return {"time_s": 0.1 + e["time_s"], "memory_gb": 0.0}
 
 
+# version 2: dense spectra of small step operators, the stable window (min_courant)
 register_producer(
-    "atlas_point", atlas_point, estimate=estimate_point, version="1", canonical=canonical
+    "atlas_point", atlas_point, estimate=estimate_point, version="2", canonical=canonical
 )

@@ -371,4 +371,5 @@ def cost(params: dict) -> dict:
 
 register_producer("disorder_convergence", convergence, version="1")
 register_producer("disorder_taylor", taylor, version="1")
-register_producer("disorder_cost", cost, version="1", volatile=True)  # measured costs
+# measured costs; version 2: the stable window of the march (min_courant)
+register_producer("disorder_cost", cost, version="2", volatile=True)
