@@ -311,11 +311,20 @@ _row(
     target_gb=6.0,
     limit=_fem_limit,
 )
+# issue 18's "today's sections" are those the report had when it was filed and still has in
+# kind: operators, the paper reproduced, the grid reference (the speed and stability sections
+# have since become the trade study and the atlas, the "with" row below)
 _row(
     "report_quick",
-    ["report", "--quiet", "--fresh", "--out", "{out}.html"],
-    "report quick, cold (today's sections)",
+    ["report", "--quiet", "--fresh", "--sections", "operators,paper,grid", "--out", "{out}.html"],
+    "report quick, cold, the sections of issue 18's filing (operators, paper, grid)",
     target_s=15.0,
+)
+_row(
+    "report_quick_all",
+    ["report", "--quiet", "--fresh", "--out", "{out}.html"],
+    "report quick, cold, every section (with the trade, atlas, scenes and disorder sections)",
+    target_s=90.0,
 )
 
 # --- disordered sets (issue 14): the steady solve off the lattice, against the lattice -------

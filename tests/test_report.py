@@ -343,3 +343,46 @@ def test_full_profile_cold(tmp_path):
     `isph-verify bench report_full_jobs2_vs_serial`)."""
     res = build_report("full", tmp_path / "index.html", quiet=True)
     assert res["missing"] == NO_SYMPY and res["counts"]["waiting"] == 0
+
+
+SECTION_IDS = ["operators", "paper", "grid", "speed", "stability", "scenes", "disorder"]
+
+
+@pytest.mark.parametrize("k", range(len(SECTION_IDS)))
+def test_one_section_reads_only_its_jobs_and_waits_for_none(built, tmp_path, k):
+    """`report --sections ID`: the jobs are those the section reads (its READS) and asks for,
+    all of them already in the full build's cache (none computed), and the section has every
+    result it needs: no check waits. Its heading sits between the summary and provenance."""
+    _, res, _ = built
+    sid = SECTION_IDS[k]
+    one = build_report(
+        "test", tmp_path / "one.html", results_dir=res["results"], quiet=True, sections=[sid]
+    )
+    assert one["computed"] == 0 and one["failed"] == 0
+    assert one["sections"] == ["Summary", SECTIONS[k + 1], "Provenance"]
+    assert 0 < one["cached"] < len(profile_jobs("test"))
+    # every check of the section has the verdict it has in the whole report (a job the
+    # section reads but --sections left out would turn its checks into WAITING)
+    mine, whole = _verdicts((tmp_path / "one.html").read_text()), _verdicts(built[2])
+    mine = {v for v in mine if not v[1].startswith("every result file")}  # provenance's count
+    assert mine and mine <= whole
+
+
+def _verdicts(html: str) -> set:
+    """(verdict, check) pairs of a report's summary table."""
+    import html as _html
+    import re
+
+    text = _html.unescape(" ".join(re.sub(r"<[^>]+>", " ", html).split()))
+    return set(re.findall(r"\b(PASS|FAIL|WAITING|ERROR) (.+?) §\d", text))
+
+
+def test_unknown_section_is_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "r" / "index.html"
+    assert (
+        main(["report", "--profile", "test", "--sections", "operators,nope", "--out", str(out)])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert "--sections: unknown section 'nope'" in err and "valid: operators" in err
+    assert not (tmp_path / "r").exists()

@@ -13,7 +13,7 @@ from . import profiles
 from .jobs import Job
 from .pipeline import prepare_folder, run_jobs
 from .render import render
-from .sections import SECTIONS, section_module, summary
+from .sections import SECTIONS, check_sections, section_module, summary
 from .sections import provenance as provenance_section
 
 
@@ -76,18 +76,21 @@ def build_report(
     scheduler: str | None = None,
     external=None,
     canary: bool = True,
+    sections=None,
 ) -> dict:
     """Build the report; returns {"out", "counts", "seconds", ...}. InputError on bad input.
 
     ``jobs`` (local processes), ``dask_local`` (a Dask LocalCluster of that many workers)
     or ``scheduler`` (an existing Dask scheduler) choose the study engine's executor (default:
     this process). ``external``: particle files of another code (``isph-verify compare``),
-    shown in their own section. Failed jobs do not fail the build: their sections show the
-    failure and the summary counts it (the CLI still exits 0, see ``report.cli``).
+    shown in their own section. ``sections``: registered section ids to render (default
+    all); only the jobs they read run. Failed jobs do not fail the build: their sections show
+    the failure and the summary counts it (the CLI still exits 0, see ``report.cli``).
     """
     from ..studies.executors import make_executor
 
-    job_list = profiles.profile_jobs(profile)  # an unknown profile fails before any work
+    # an unknown profile or section fails before any work
+    job_list = profiles.profile_jobs(profile, sections)
     if external:
         job_list.append(external_job(external))
     out = Path(out)
@@ -106,7 +109,10 @@ def build_report(
     results.profile = profile
     pipeline_s = time.perf_counter() - t0
     checks = []
-    mods = [section_module(sid) for sid in SECTIONS]
+    chosen = list(SECTIONS) if sections is None else check_sections(sections)
+    if external and "external" not in chosen:
+        chosen.append("external")
+    mods = [section_module(sid) for sid in chosen]
     # a section may be optional (``wanted(results)``: e.g. the external files' section)
     body = [
         _section(m.build, results, checks)

@@ -53,6 +53,13 @@ def add_parser(sub):
         help="particle files of another SPH code (CSV, NPZ, VTU; as `isph-verify "
         "compare` reads them): adds a section with their errors and orders",
     )
+    p.add_argument(
+        "--sections",
+        default=None,
+        metavar="IDS",
+        help="comma-separated section ids to render (default all; only the jobs they "
+        "read run): operators, paper, grid, speed, stability, scenes, disorder",
+    )
     p.set_defaults(func=run)
 
 
@@ -71,6 +78,7 @@ def run(args) -> int:
         scheduler=scheduler,
         external=args.external,
         canary=not args.no_canary,
+        sections=None if args.sections is None else args.sections.split(","),
     )
     c = res["counts"]
     if res["canary"] and not args.quiet:

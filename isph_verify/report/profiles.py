@@ -86,7 +86,9 @@ FIGURES_5_8 = "figures_5_8.json"
 MARCH_SNAPSHOTS = [0.002, 0.005, 0.01, 0.02, 0.05]
 
 
-def profile_jobs(name: str) -> list[Job]:
+def profile_jobs(name: str, sections=None) -> list[Job]:
+    """The jobs of profile ``name``; with ``sections`` (registered ids) only the jobs those
+    sections read (their ``READS`` producers) and ask for (their ``jobs``)."""
     if name not in _SETTINGS:
         raise InputError(f"--profile: unknown profile {quote(name)}; valid: {', '.join(PROFILES)}")
     s = _SETTINGS[name]
@@ -177,9 +179,13 @@ def profile_jobs(name: str) -> list[Job]:
         ),
         Job("edges", {"n": s["edge_n"]}, "edges of the parameter range"),
     ]
-    from .sections import section_jobs
+    from .sections import check_sections, section_jobs, section_reads
 
-    return jobs + section_jobs(name)
+    if sections is None:
+        return jobs + section_jobs(name)
+    sections = check_sections(sections)
+    reads = section_reads(sections)
+    return [j for j in jobs if j.producer in reads] + section_jobs(name, sections)
 
 
 def settings(name: str) -> dict:

@@ -36,11 +36,30 @@ def section_module(section_id: str):
     return importlib.import_module(SECTIONS.get(section_id))
 
 
-def section_jobs(profile: str) -> list:
-    """Every job the registered sections ask for in ``profile``."""
+def section_jobs(profile: str, sections=None) -> list:
+    """Every job the registered sections (or only ``sections``, ids) ask for in ``profile``."""
     out = []
-    for sid in SECTIONS:
+    for sid in SECTIONS if sections is None else sections:
         mod = section_module(sid)
         if hasattr(mod, "jobs"):
             out.extend(mod.jobs(profile))
     return out
+
+
+def check_sections(sections) -> list[str]:
+    """``sections`` (ids) validated against the registry, in report order (InputError)."""
+    from ...errors import InputError, quote
+
+    wanted = list(dict.fromkeys(sections))
+    unknown = [s for s in wanted if s not in SECTIONS]
+    if unknown or not wanted:
+        raise InputError(
+            f"--sections: unknown section {quote(unknown[0]) if unknown else '(none given)'}; "
+            f"valid: {', '.join(SECTIONS)} (comma-separated)"
+        )
+    return [s for s in SECTIONS if s in wanted]
+
+
+def section_reads(sections) -> set[str]:
+    """The profile jobs' producers that ``sections`` read (their modules' ``READS``)."""
+    return {prod for sid in sections for prod in getattr(section_module(sid), "READS", ())}

@@ -13,6 +13,10 @@ from ..blocks import Section
 from ..jobs import Job
 from .common import missing_text, waiting_check
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ()
+
 ARRANGEMENTS = ("lattice", "jittered:0.1", "jittered:0.2", "jittered:0.3", "relaxed:0.3")
 OPERATORS = ("sph", "corrected")
 SCENES = ("cavity", "taylor-green", "channel")

@@ -15,6 +15,11 @@ from ..blocks import Section
 from .common import missing_text
 
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ()
+
+
 def wanted(results) -> bool:
     return results.entry("external") is not None
 

@@ -13,6 +13,11 @@ from ..figures import COLOURS
 from .common import PSI_MIN_STOKES, PSI_MIN_TOL, missing_text, references, waiting_check
 
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ("reference", "run", "norms", "lightning", "fem_convergence", "shipped")
+
+
 def centreline_differences(run: dict, ref: dict) -> dict:
     """Max and RMS of SPH - FEM on the two centrelines (both sampled at the same points)."""
     out = {}

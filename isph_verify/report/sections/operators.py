@@ -10,6 +10,10 @@ from ...reference_data import paper as paper_data
 from ..blocks import Section
 from .common import missing_text, sig_digits_agree, waiting_check
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ("taylor", "mms")
+
 # the paper's factors, read from reference/paper.json (the one place they are transcribed)
 PAPER = {
     float(k.rsplit("_", 1)[1]): v

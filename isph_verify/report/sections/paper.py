@@ -12,6 +12,10 @@ from ..blocks import Check, Section
 from ..figures import COLOURS
 from .common import best_reference, missing_text
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ("converge", "run", "shipped", "reference")
+
 RATIO_TOL = 0.30
 RATIO_MIN_N = 25  # the coarse levels lie outside the asymptotic range (as the tests assert)
 ORDER_TOL = 0.15

@@ -15,6 +15,10 @@ from ..blocks import Section
 from ..jobs import Job
 from .common import missing_text
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ()
+
 SIZES = {"test": [6, 12], "quick": [8, 16, 32], "full": [10, 20, 40, 80]}
 TG_SIZES = {"test": [8, 16], "quick": [16, 32, 64], "full": [16, 32, 64, 128]}
 REF = {"test": ("fem", 12), "quick": ("fem", 24), "full": ("lightning", None)}

@@ -16,6 +16,10 @@ from ..blocks import Section
 from ..jobs import Job
 from .common import missing_text
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ("converge",)
+
 PROFILE_OF = {"test": "test", "quick": "quick", "full": "full"}
 FRONT_METRICS = (
     "centreline_u",

@@ -11,6 +11,10 @@ from .. import figures
 from ..blocks import Section
 from .common import missing_text, waiting_check
 
+# the report's profile jobs (by producer) this section reads besides its own ``jobs``:
+# ``report --sections`` runs only the jobs of the sections it renders
+READS = ("stability", "edges")
+
 # the prediction is exact (ARPACK on the whole step); the observed limit is a bisection with
 # relative tolerance rtol = 0.005 (profiles.py), so the two agree within that tolerance
 LIMIT_TOL = 0.005
