@@ -135,3 +135,67 @@ def advice_quick():
             }
         )
     return {"study_s": study_s, "advice": rows, "load_average": list(os.getloadavg())}
+
+
+SCALING_SIZES = (50, 200, 600)  # cache-resident, about the L3 cache, far beyond it
+
+
+def _timed_solves(n: int, repeat: int) -> list:
+    """A fresh interpreter that solves the n x n steady cavity once (warm-up) and then
+    ``repeat`` times, printing the seconds of the repeats (imports and the warm-up excluded)."""
+    code = (
+        "import time\n"
+        "from isph_verify.scene import make_scene\n"
+        "from isph_verify.isph.solve import solve\n"
+        f"s = make_scene(n={n})\n"
+        "solve(s)\n"
+        "t = time.perf_counter()\n"
+        f"for _ in range({repeat}):\n"
+        "    solve(s)\n"
+        "print(time.perf_counter() - t)\n"
+    )
+    return [sys.executable, "-c", code]
+
+
+@case(
+    "parallel_scaling",
+    about="this machine's ceiling for two cases at once: the steady solve at N = 50, 200, "
+    "600 alone and two copies together (fresh processes, one BLAS thread each); the slowdown "
+    "of each copy and the speed-up ceiling 2 / slowdown that --jobs 2 can reach on such work",
+)
+def parallel_scaling():
+    """Shared caches and memory bandwidth slow two concurrent cases down even on two idle
+    cores; this measures by how much for the project's own work, so that a study's --jobs 2
+    speed-up can be judged against what the machine allows. Reported, never asserted."""
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(sys.path),
+        "OPENBLAS_NUM_THREADS": "1",
+        "OMP_NUM_THREADS": "1",
+        "MKL_NUM_THREADS": "1",
+    }
+    rows = []
+    for n in SCALING_SIZES:
+        repeat = max(2, int(round(2.5e5 / n**2)))  # a few seconds per run at every size
+        cmd = _timed_solves(n, repeat)
+
+        def run_together(k):
+            procs = [
+                subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env=env) for _ in range(k)
+            ]
+            return [float(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+
+        alone = min(run_together(1)[0] for _ in range(2))
+        pair = run_together(2)
+        slowdown = sum(pair) / len(pair) / alone
+        rows.append(
+            {
+                "n": n,
+                "repeat": repeat,
+                "alone_s": alone,
+                "together_s": pair,
+                "slowdown": slowdown,
+                "speedup_ceiling": 2.0 / slowdown,
+            }
+        )
+    return {"rows": rows, "cpus": os.cpu_count(), "load_average": list(os.getloadavg())}
