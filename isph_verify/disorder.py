@@ -244,28 +244,21 @@ def lattice_kernel_sum(kernel, h_over_dx: float) -> float:
 
 def _lattice_nearest(nl, sel):
     """Nearest-neighbour distances of the particles ``sel`` from the neighbour list of an
-    exact lattice (non-periodic), the tree's values bit for bit; else None.
+    exact lattice (non-periodic), else None.
 
-    An axis neighbour's distance is |x_a - x_b| exactly both here (hypot(d, 0) = |d|) and in
-    the tree (sqrt(fl(d^2)) = |d|); on a lattice the nearest neighbour is an axis neighbour
-    whenever the nearest off-axis one is clearly farther (checked per particle). None off
-    the lattice, for a periodic list (the tree of ``disorder_measure`` is not periodic) or
-    when a particle has no axis neighbour in its support closer than its off-axis ones."""
-    if not nl.on_lattice or nl.periodic:
+    On the lattice every pair's distance is its lattice offset's (``operators._lattice_list``),
+    so the nearest neighbour is the closest offset present in the support: the smallest
+    offset distance over the row, the self pair left out. These are the tree's distances to
+    the rounding of the coordinates (the tree's |fl(x_a) - fl(x_b)| of an axis neighbour is
+    dx within a few ulps; tested). None off the lattice, for a periodic list (the tree of
+    ``disorder_measure`` is not periodic) or when a particle has no neighbour in its
+    support."""
+    if not nl.on_lattice or nl.periodic or nl.offset is None:
         return None
-    on_axis = nl.rx == 0.0
-    on_axis |= nl.ry == 0.0
-    starts = nl.indptr[:-1]
-    d = np.where(on_axis, np.inf, nl.r)
-    off = np.minimum.reduceat(d, starts)[sel]
-    np.copyto(d, nl.r)
-    d[~on_axis] = np.inf
-    d[nl.diag] = np.inf
-    axis = np.minimum.reduceat(d, starts)[sel]
-    del d, on_axis
-    if not (np.isfinite(axis).all() and (off > 1.1 * axis).all()):
-        return None
-    return axis
+    r_k = np.asarray(nl.offset_r, dtype=float).copy()
+    r_k[r_k == 0.0] = np.inf  # the self pair (the only zero offset)
+    nearest = np.minimum.reduceat(r_k[nl.offset], nl.indptr[:-1])[sel]
+    return nearest if np.isfinite(nearest).all() else None
 
 
 def disorder_measure(x, kernel, h: float, dx: float, where=None, mass=None, nl=None) -> dict:

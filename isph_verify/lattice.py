@@ -218,17 +218,18 @@ def lattice_sites(x: np.ndarray) -> tuple[np.ndarray, float] | None:
     return ij.astype(np.int64), dx
 
 
-def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0)):
+def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0), with_offsets=False):
     """CSR pattern of the site pairs: row a holds every b with ij_b - ij_a among ``offsets``
     (taken modulo ``cells[c]`` along a periodic axis c, 0: not periodic), columns sorted.
 
     Index arithmetic in place of a tree search: a lookup table from lattice site to particle
     (padded by the reach of the offsets, with -1 off the set or the periodic images along a
     periodic axis) is read at site + offset for every particle and offset, and the rows are
-    sorted. Returns ``(indptr, indices)``, or None when it does not apply: two particles on
-    one site, a periodic axis the set does not fill (sites outside [0, cells) or a reach of
-    half a period or more, where images would repeat), or a set too sparse in its bounding
-    box for a table.
+    sorted. Returns ``(indptr, indices)`` (with ``with_offsets``: ``(indptr, indices,
+    offset)``, the row of ``offsets`` that each pair is, as int8 / int16), or None when it
+    does not apply: two particles on one site, a periodic axis the set does not fill (sites
+    outside [0, cells) or a reach of half a period or more, where images would repeat), or a
+    set too sparse in its bounding box for a table.
     """
     n = len(ij)
     reach = np.abs(offsets).max(axis=0)
@@ -254,10 +255,32 @@ def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0)):
             table = np.pad(table, pad, mode="constant", constant_values=-1)
     site = (ij[:, 1] - lo[1] + reach[1]) * width + (ij[:, 0] - lo[0] + reach[0])
     shift = offsets[:, 1] * width + offsets[:, 0]
+    order = np.argsort(shift, kind="stable")
     small = np.int32 if max(n, n * len(offsets)) < 2**31 - 1 else np.int64
-    cand = table.ravel().astype(small)[site[:, None] + np.sort(shift)[None, :]]
-    cand.sort(axis=1)  # off-set sites (-1) first, then increasing particle index
+    flat = table.ravel().astype(small)
+    if not with_offsets:
+        cand = flat[site[:, None] + shift[order][None, :]]
+        cand.sort(axis=1)  # off-set sites (-1) first, then increasing particle index
+        valid = cand >= 0
+        indptr = np.zeros(n + 1, dtype=small)
+        np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
+        return indptr, cand[valid]
+    # the offset rides along in the low bits of the sort key: (particle << bits) | column,
+    # so one sort orders both (off-set sites, -1, stay negative and first)
+    bits = max(1, int(len(offsets) - 1).bit_length())
+    key_t = np.int32 if (n << bits) < 2**31 - 1 else np.int64
+    cand = flat.astype(key_t, copy=False)[site[:, None] + shift[order][None, :]]
+    cand <<= bits
+    cand |= np.arange(len(offsets), dtype=key_t)[None, :]
+    cand.sort(axis=1)
     valid = cand >= 0
     indptr = np.zeros(n + 1, dtype=small)
     np.cumsum(np.count_nonzero(valid, axis=1), out=indptr[1:])
-    return indptr, cand[valid]
+    keys = cand[valid]
+    del cand, valid
+    off_t = np.int8 if len(offsets) <= 127 else np.int16
+    column = (keys & ((1 << bits) - 1)).astype(np.intp)
+    offset = order.astype(off_t)[column]
+    del column
+    keys >>= bits
+    return indptr, keys.astype(small, copy=False), offset

@@ -42,6 +42,9 @@ class NeighbourList:
     h: float
     on_lattice: bool = False  # every position exactly on a lattice site (the pattern's path)
     periodic: bool = False  # built with a period (pair vectors are minimum images)
+    # on a lattice: each pair's lattice offset (row of ``offset_r``) and the offsets' distances
+    offset: np.ndarray | None = None
+    offset_r: np.ndarray | None = None
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
@@ -66,11 +69,12 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
 
     The sparsity pattern comes from lattice index arithmetic when the set is exactly a
     lattice (``_lattice_pattern``; every frozen set before any jitter) and from
-    ``cKDTree.query_pairs`` otherwise (``_tree_pattern``); both give the same pattern, so the
-    pair geometry and kernel values, computed directly in CSR order from the coordinates
-    (neighbours have nearby indices on a lattice, so the gathers are cache-friendly), are the
-    same bits either way. Mirrored pairs stay bitwise consistent: fl(x_a - x_b) = -fl(x_b -
-    x_a) exactly, so r, W and F of (a, b) and (b, a) are identical. Pairs at exactly the
+    ``cKDTree.query_pairs`` otherwise (``_tree_pattern``); both give the same pattern. Off
+    the lattice the pair geometry and kernel values are computed in CSR order from the
+    coordinates; on the lattice once per lattice offset (``_lattice_list``: the same values
+    to the rounding of the coordinates, not the same bits). Mirrored pairs stay bitwise
+    consistent either way: fl(x_a - x_b) = -fl(x_b - x_a) exactly, so r, W and F of (a, b)
+    and (b, a) are identical. Pairs at exactly the
     support radius are dropped (W and dW/dr vanish there), which on a lattice with h = dx
     keeps the operators at 9 points.
 
@@ -83,7 +87,9 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     n = len(x)
     radius = kernel.radius(h) * (1.0 - 1e-9)
     pattern = _lattice_pattern(x, radius, period)
-    indptr, indices = _tree_pattern(x, radius, period) if pattern is None else pattern
+    if pattern is not None:
+        return _lattice_list(n, kernel, h, period, *pattern)
+    indptr, indices = _tree_pattern(x, radius, period)
     rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
     # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
     x0, x1 = x[:, 0].copy(), x[:, 1].copy()
@@ -95,15 +101,7 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     if period is not None:
         rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
     r = np.hypot(rx, ry)
-    q = r / h
-    W = _own(kernel.w(q), q)
-    W /= h**2
-    F = _own(kernel.dw(q), q)  # (dW/dr) / r from here on, in place
-    den = np.multiply(r, h**3, out=q)  # q is not needed any more
-    pos = r > 0.0
-    np.divide(F, den, out=F, where=pos)
-    np.copyto(F, 0.0, where=~pos)  # self pairs (and coincident points): 0, not 0/0
-    del q, den, pos
+    W, F = _kernel_values(kernel, h, r)
     diag = np.flatnonzero(rows == indices)
     return NeighbourList(
         indptr=indptr,
@@ -117,8 +115,58 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
         F=F,
         n=n,
         h=h,
-        on_lattice=pattern is not None,
         periodic=period is not None,
+    )
+
+
+def _kernel_values(kernel: Kernel, h: float, r: np.ndarray):
+    """W(r, h) and F = (dW/dr) / r (0 where r = 0) for the pair distances ``r``."""
+    q = r / h
+    W = _own(kernel.w(q), q)
+    W /= h**2
+    F = _own(kernel.dw(q), q)  # (dW/dr) / r from here on, in place
+    den = np.multiply(r, h**3, out=q)  # q is not needed any more
+    pos = r > 0.0
+    np.divide(F, den, out=F, where=pos)
+    np.copyto(F, 0.0, where=~pos)  # self pairs (and coincident points): 0, not 0/0
+    return W, F
+
+
+def _lattice_list(n, kernel, h, period, indptr, indices, offset, offsets, dx):
+    """The list of an exact lattice: the pair geometry and kernel values depend only on the
+    lattice offset, so they are computed once per offset (9 at h = dx with the cubic, 21 or
+    25 at h = 1.2 dx, 1.5 dx) and gathered by each pair's offset.
+
+    A deliberate change of arithmetic from the coordinates' differences: x_a - x_b =
+    fl(i_a dx) - fl(i_b dx) differs from the offset's -(i_b - i_a) dx by the rounding of the
+    coordinates (a few ulps of |x|), so the values are not the tree path's bits (they agree
+    to ~1e-13 relative, tested) but are exactly antisymmetric (rx of -o is -rx of o) and
+    exactly equal for every pair of an offset (the lattice's translation invariance, which
+    the coordinates' rounding broke). A period is a whole number of cells here
+    (``_lattice_pattern``), so the offsets are already the minimum images."""
+    # r_ab = x_a - x_b = -(offset) dx; float products of small integers by dx
+    rx_k = -offsets[:, 0] * dx
+    ry_k = -offsets[:, 1] * dx
+    r_k = np.hypot(rx_k, ry_k)
+    W_k, F_k = _kernel_values(kernel, h, r_k)
+    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
+    self_k = int(np.flatnonzero((offsets[:, 0] == 0) & (offsets[:, 1] == 0))[0])
+    return NeighbourList(
+        indptr=indptr,
+        indices=indices,
+        rows=rows,
+        diag=np.flatnonzero(offset == self_k),
+        rx=rx_k[offset],
+        ry=ry_k[offset],
+        r=r_k[offset],
+        W=W_k[offset],
+        F=F_k[offset],
+        n=n,
+        h=h,
+        on_lattice=True,
+        periodic=period is not None,
+        offset=offset,
+        offset_r=r_k,
     )
 
 
@@ -151,7 +199,8 @@ _ROUNDING = 16.0
 
 
 def _lattice_pattern(x, radius, period):
-    """The tree's pattern by index arithmetic when ``x`` is exactly a lattice, else None.
+    """The tree's pattern by index arithmetic when ``x`` is exactly a lattice, else None:
+    ``(indptr, indices, offset, offsets, dx)``, each pair's row of the integer ``offsets``.
 
     Positions ij dx (``lattice.lattice_sites``): the pair (a, b) is in the tree's list iff
     |ij_a - ij_b| dx < radius up to the rounding of the float coordinates, so every lattice
@@ -181,7 +230,8 @@ def _lattice_pattern(x, radius, period):
             if k < 1 or abs(k * dx - length) > _ROUNDING * eps * length:
                 return None
             cells[c] = k
-    return lattice_pattern(ij, offsets, tuple(cells))
+    found = lattice_pattern(ij, offsets, tuple(cells), with_offsets=True)
+    return None if found is None else (*found, offsets, dx)
 
 
 def _boxsize(period):

@@ -3,12 +3,13 @@
 ``operators.neighbour_list`` takes the sparsity pattern of a set that is exactly a lattice from
 ``lattice.lattice_pattern`` and of every other set from the tree. The pattern must be the
 tree's, pair for pair (sorted columns, self pairs, pairs at exactly the support radius left
-out), so every array of the list and every operator are the same bits either way: checked on
-the scenes' sets (cavity, periodic box, channel; every kernel; h = 1, 1.2, 1.5 dx) and on
-random subsets of random lattices. The other build shortcuts are checked against what they
-replace: the column split and row blocks against scipy's slices, the branch-wise cubic kernel
-against its ``np.where`` form, the gradient-and-divergence pair against the two builders, the
-lattice nearest-neighbour distances against the tree's.
+out), bit for bit; the pair geometry and kernel values of the lattice path are computed once
+per lattice offset, so they are the tree path's to the rounding of the coordinates (not the
+same bits): checked on the scenes' sets (cavity, periodic box, channel; every kernel; h = 1,
+1.2, 1.5 dx) and on random subsets of random lattices. The other build shortcuts are
+checked against what they replace: the column split and row blocks against scipy's slices,
+the branch-wise cubic kernel against its ``np.where`` form, the gradient-and-divergence pair
+against the two builders, the lattice nearest-neighbour distances against the tree's.
 """
 
 from __future__ import annotations
@@ -34,7 +35,9 @@ from isph_verify.lattice import (
     periodic_lattice,
 )
 
-FIELDS = ("indptr", "indices", "rows", "diag", "rx", "ry", "r", "W", "F")
+PATTERN = ("indptr", "indices", "rows", "diag")
+GEOMETRY = ("rx", "ry", "r", "W", "F")
+EPS = np.finfo(float).eps
 
 
 def _tree_list(x, k, h, period=None):
@@ -46,6 +49,39 @@ def _tree_list(x, k, h, period=None):
 
 def _same_bits(a, b):
     return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def _slopes(kernel):
+    """max |dw/dq| and max |d^2w/dq^2| over the support (a fine grid; the second by
+    differences of dw, which bound it from the kernels' piecewise polynomials)."""
+    q = np.linspace(0.0, kernel.support, 200001)
+    dw = kernel.dw(q)
+    return np.abs(dw).max(), np.abs(np.diff(dw) / np.diff(q)).max()
+
+
+def _close_geometry(fast, tree, x, dx, kernel, h, fields=GEOMETRY):
+    """The per-offset values against the coordinates' differences, pair by pair.
+
+    A coordinate i dx is rounded by eps / 2 |x| and the difference once more, so
+    |dr| <= err_r = 2 eps (max|x| + dx) for rx, ry and r. W moves by at most
+    max|dW/dr| err_r (plus its own rounding, a few eps |W|); F = W'(r) / r by
+    |dF/dr| err_r with dF/dr = (W'' - F) / r (plus a few eps |F|). Asserted with a factor 4
+    to spare (measured: at most 1.1 of these bounds over 2,500 random lattices)."""
+    err_r = 2.0 * EPS * (np.abs(x).max() + dx)
+    c1, c2 = _slopes(kernel)
+    r = tree.r
+    pos = r > 0.0
+    for f in fields:
+        a, b = getattr(fast, f), getattr(tree, f)
+        assert a.dtype == b.dtype and a.shape == b.shape, f
+        if f in ("rx", "ry", "r"):
+            bound = np.full(len(b), err_r)
+        elif f == "W":
+            bound = err_r * c1 / h**3 + 4.0 * EPS * np.abs(b)
+        else:
+            bound = np.zeros(len(b))  # self pairs: F = 0 exactly on both paths
+            bound[pos] = err_r * (c2 / h**4 + np.abs(b[pos])) / r[pos] + 8.0 * EPS * np.abs(b[pos])
+        assert np.all(np.abs(a - b) <= 4.0 * bound), f
 
 
 def _sets(kernel, hr):
@@ -60,15 +96,19 @@ def _sets(kernel, hr):
 @pytest.mark.parametrize("kernel", sorted(KERNELS))
 @pytest.mark.parametrize("hr", [1.0, 1.2, 1.5])
 @pytest.mark.parametrize("scene", ["cavity", "periodic", "channel"])
-def test_lattice_list_is_the_tree_list_bit_for_bit(kernel, hr, scene):
+def test_lattice_list_is_the_tree_list(kernel, hr, scene):
     k = get_kernel(kernel)
     ps = _sets(k, hr)[scene]
     h = hr * ps.dx
     fast = op.neighbour_list(ps.x, k, h, ps.period)
     tree = _tree_list(ps.x, k, h, ps.period)
     assert fast.on_lattice and not tree.on_lattice
-    for f in FIELDS:
+    for f in PATTERN:
         assert _same_bits(getattr(fast, f), getattr(tree, f)), f
+    _close_geometry(fast, tree, ps.x, ps.dx, k, h)
+    # the same offset, the same values: every axis neighbour at distance dx exactly
+    axis = (fast.rx == 0.0) != (fast.ry == 0.0)
+    assert np.unique(fast.r[axis & (fast.r < 1.5 * ps.dx)]).tolist() == [ps.dx]
     # sorted columns, one self pair per row, nothing at the support radius
     assert all(np.all(np.diff(fast.indices[a:b]) > 0) for a, b in zip(fast.indptr, fast.indptr[1:]))
     assert np.array_equal(fast.indices[fast.diag], np.arange(ps.n))
@@ -110,8 +150,9 @@ def test_random_lattice_subsets_give_the_tree_pattern(case):
     k = get_kernel(kernel)
     fast = op.neighbour_list(x, k, hr * dx)
     tree = _tree_list(x, k, hr * dx)
-    for f in ("indptr", "indices", "W", "F"):
+    for f in ("indptr", "indices"):
         assert _same_bits(getattr(fast, f), getattr(tree, f)), f
+    _close_geometry(fast, tree, x, dx, k, hr * dx, ("r", "W", "F"))
 
 
 def test_sets_off_the_lattice_decline_the_index_path():
@@ -226,7 +267,9 @@ def test_lattice_nearest_neighbours_are_the_trees(hr):
     for sel in (np.flatnonzero(ps.kind == FLUID), np.arange(ps.n)):
         fast = disorder._lattice_nearest(nl, sel)
         tree = cKDTree(ps.x).query(ps.x[sel], k=2)[0][:, 1]
-        assert fast is not None and _same_bits(fast, tree)
+        # the offset's distance against the coordinates' (rounding: see _close_geometry)
+        assert fast is not None and np.abs(fast - tree).max() <= 4.0 * EPS * np.abs(ps.x).max()
+        assert np.all(fast == ps.dx)
     # periodic lists and sets off the lattice keep the tree
     pp = periodic_lattice(8)
     assert disorder._lattice_nearest(op.neighbour_list(pp.x, k, pp.dx, pp.period), [0]) is None
