@@ -17,7 +17,6 @@ All functions take and return plain arrays; the scene/solver integration is done
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .errors import InputError, check_finite_number, check_int
 from .kernels import Kernel, get_kernel
@@ -310,6 +309,8 @@ def disorder_measure(x, kernel, h: float, dx: float, where=None, mass=None, nl=N
     dev = ksum[sel] - lat
     nn = _lattice_nearest(nl, sel)
     if nn is None:
+        from scipy.spatial import cKDTree  # lazy: the lattice's measure needs no tree
+
         dist, _ = cKDTree(x).query(x[sel], k=2)
         nn = dist[:, 1]
     nn = nn / dx

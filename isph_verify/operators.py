@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial import cKDTree
 
 from .kernels import Kernel
 
@@ -182,6 +181,8 @@ def _tree_pattern(x, radius, period):
     """(indptr, indices) of the pairs closer than ``radius`` from ``cKDTree.query_pairs``
     (each unordered pair once), mirrored and with the self pairs, through an int8 COO -> CSR
     conversion (O(nnz), scipy's compiled code, sorted columns)."""
+    from scipy.spatial import cKDTree  # lazy: 0.1 s of imports the lattice path never needs
+
     n = len(x)
     tree = cKDTree(x) if period is None else cKDTree(x, boxsize=_boxsize(period))
     pairs = tree.query_pairs(radius, output_type="ndarray").astype(np.int32)
@@ -420,6 +421,8 @@ def shepard_interpolation(
     ``normalise`` it is Shepard-corrected so constants are reproduced exactly. ``period``
     as in ``neighbour_list`` (evaluation points are wrapped into the box).
     """
+    from scipy.spatial import cKDTree
+
     xe = np.atleast_2d(np.asarray(x_eval, dtype=float))
     if period is None:
         tree, etree = cKDTree(x), cKDTree(xe)

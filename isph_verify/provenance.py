@@ -257,7 +257,20 @@ def _savez(fh, arrays: dict) -> None:
                 np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
 
 
-def write_json_npz(json_path, record: dict, arrays: dict, what: str = "--out") -> tuple:
+def npz_bytes(arrays: dict) -> bytes:
+    """The NPZ file of ``arrays`` (as ``write_npz`` writes it) in memory, e.g. to compress it
+    in a worker thread (zlib releases the GIL) while the caller does other work, then hand
+    it to ``write_json_npz(..., compressed=)``."""
+    import io
+
+    buf = io.BytesIO()
+    _savez(buf, arrays)
+    return buf.getvalue()
+
+
+def write_json_npz(
+    json_path, record: dict, arrays: dict, what: str = "--out", compressed: bytes | None = None
+) -> tuple:
     """Write a result pair: ``json_path`` and the NPZ beside it (same stem), as one.
 
     Both names are validated before anything is written; the NPZ is renamed into place
@@ -271,6 +284,11 @@ def write_json_npz(json_path, record: dict, arrays: dict, what: str = "--out") -
         The JSON record (NumericalError if it holds a non-finite number).
     arrays : dict
         The NPZ arrays.
+    what : str
+        The parameter named in messages.
+    compressed : bytes, optional
+        ``npz_bytes(arrays)`` if already formed: written as the NPZ instead of compressing
+        ``arrays`` again.
 
     Returns
     -------
@@ -280,7 +298,14 @@ def write_json_npz(json_path, record: dict, arrays: dict, what: str = "--out") -
     out = validate_output(json_path, ".json", what)
     npz = validate_output(out.with_suffix(".npz"), ".npz", what)
     text = _json_bytes(record)
-    write_outputs([(npz, lambda fh: _savez(fh, arrays)), (out, lambda fh: fh.write(text))], what)
+
+    def write_npz_file(fh):
+        if compressed is None:
+            _savez(fh, arrays)
+        else:
+            fh.write(compressed)
+
+    write_outputs([(npz, write_npz_file), (out, lambda fh: fh.write(text))], what)
     return out, npz
 
 

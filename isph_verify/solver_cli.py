@@ -9,7 +9,7 @@ from __future__ import annotations
 from .cli_options import add_executor_flags, executor_flags
 
 from .errors import InputError, check_int
-from .provenance import provenance, validate_output, write_json, write_json_npz
+from .provenance import npz_bytes, provenance, validate_output, write_json, write_json_npz
 from .scene import Scene, read_scene, with_overrides
 
 # scene keys settable by flags: (flag, key, help)
@@ -144,6 +144,20 @@ def check_memory(scene: Scene, args, what: str = "memory") -> None:
     )
 
 
+def fft_workers() -> int:
+    """Threads for the sine transforms of a ``run`` command: the cores this process may use.
+
+    Only the command's own process: study executors call ``solve`` directly and keep one
+    thread per case (issue 12). pocketfft splits a multi-dimensional transform into
+    independent 1-D lines over its threads, so the results are the same bits (tested)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # no affinity API (macOS, Windows)
+        return max(1, os.cpu_count() or 1)
+
+
 def _outputs(out):
     """The result JSON and the NPZ beside it, both validated before any work."""
     out = validate_output(out, ".json")
@@ -162,13 +176,23 @@ def run(args) -> int:
 
         require_meshio("--vtu")
     check_memory(scene, args)
-    sol = solve(scene)
-    rec = result_record(sol)
-    rec["fields_npz"] = npz.name
+    from scipy.fft import set_workers
+
+    with set_workers(fft_workers()):
+        sol = solve(scene)
     fields = particle_fields(sol)
-    if vtu is not None:
-        rec["fields_vtu"] = vtu.name
-    write_json_npz(out, rec, fields)
+    from concurrent.futures import ThreadPoolExecutor
+
+    # the NPZ is compressed in a worker thread while the record (centreline sampling, git
+    # provenance) is formed: zlib releases the GIL, so the two overlap on a second core
+    with ThreadPoolExecutor(1) as pool:
+        compressing = pool.submit(npz_bytes, fields)
+        rec = result_record(sol)
+        rec["fields_npz"] = npz.name
+        if vtu is not None:
+            rec["fields_vtu"] = vtu.name
+        compressed = compressing.result()
+    write_json_npz(out, rec, fields, compressed=compressed)
     if vtu is not None:
         from .vtk import write_particles_vtu
 
