@@ -92,6 +92,34 @@ class Discretisation:
     def DyF(self) -> sp.csr_matrix:
         return self._fluid_block("Dy")
 
+    def _boundary_block(self, name: str) -> sp.csr_matrix:
+        """The boundary column block of V, Dx or Dy alone: the fluid block (a copy of nearly
+        all of the matrix, 0.1 GB each at N = 1000) is formed only when asked for."""
+        cache = self.__dict__.setdefault("_split", {"plans": {}})
+        if name in cache:
+            return cache[name][1]
+        key = ("boundary", name)
+        if key not in cache:
+            cache[key] = boundary_columns(getattr(self, name), self.nF, cache["plans"])
+        return cache[key]
+
+    def fluid_product(self, name: str, x: np.ndarray, rows: int | None = None) -> np.ndarray:
+        """``M_F @ x`` (first ``rows`` rows) for V, Dx or Dy without their fluid blocks.
+
+        Without a closure (Q = None) the product is the full matrix on (x, 0): each row's
+        columns are sorted and the boundary columns come after the fluid ones (particles
+        are ordered fluid, wall, dummy), so ``csr_matvec`` forms the fluid block's sum
+        first and only adds +-0 to it: the same values as ``M_F @ x`` (bit for bit, up to
+        the sign of a zero). With a closure (or unsorted rows) it is ``M_F @ x`` itself."""
+        M = getattr(self, name)
+        stop = M.shape[0] if rows is None else rows
+        if self.Q is not None or not M.has_sorted_indices:
+            F = self._fluid_block(name)
+            return (F if stop == F.shape[0] else F[:stop]) @ x
+        padded = np.zeros((M.shape[1],) + x.shape[1:])
+        padded[: self.nF] = x
+        return row_block(M, 0, stop) @ padded
+
     def _fluid_block(self, name):
         if self.Q is None:
             return self._blocks(name)[0]
@@ -105,7 +133,7 @@ class Discretisation:
     @property
     def v_wall(self) -> np.ndarray:
         """Contribution of the prescribed wall/dummy velocities to (nu lap u) on fluid rows."""
-        return self._blocks("V")[1] @ self.u_b
+        return self._boundary_block("V") @ self.u_b
 
     @property
     def forcing(self) -> np.ndarray:
@@ -120,7 +148,7 @@ class Discretisation:
     @property
     def div_wall(self) -> np.ndarray:
         """Contribution of the prescribed wall/dummy velocities to [15] on equation rows."""
-        Bx, By = self._blocks("Dx")[1], self._blocks("Dy")[1]
+        Bx, By = self._boundary_block("Dx"), self._boundary_block("Dy")
         return Bx @ self.u_b[:, 0] + By @ self.u_b[:, 1]
 
     def boundary_velocity(self, u_f: np.ndarray) -> np.ndarray:
@@ -238,6 +266,21 @@ def split_columns(M: sp.csr_matrix, k: int, plans: dict | None = None) -> tuple:
     on the same index arrays (Dx and Dy) reuses it, and its blocks share the index arrays."""
     M = M.tocsr()
     n_rows, n_cols = M.shape
+    plan = _split_plan(M, k, plans)
+    if "F" not in plan:
+        keep, before = plan["keep"], plan["before"]
+        plan["F"] = (M.indices, M.indptr) if keep is None else (M.indices[keep], M.indptr - before)
+    B = sp.csr_matrix((M.data[plan["boundary"]], *plan["B"]), shape=(n_rows, n_cols - k))
+    data = M.data if plan["keep"] is None else M.data[plan["keep"]]
+    F = sp.csr_matrix((data, *plan["F"]), shape=(n_rows, k))
+    return F, B
+
+
+def _split_plan(M: sp.csr_matrix, k: int, plans: dict | None) -> dict:
+    """The column split of M's sparsity pattern at k (``split_columns``), from ``plans`` if
+    that pattern was met (the fluid block's index arrays are formed once, when first asked
+    for: the boundary block alone does not need them)."""
+    n_rows, n_cols = M.shape
     key = (k, M.shape) + tuple(
         (a.__array_interface__["data"][0], len(a)) for a in (M.indices, M.indptr)
     )
@@ -256,15 +299,19 @@ def split_columns(M: sp.csr_matrix, k: int, plans: dict | None = None) -> tuple:
             "source": (M.indices, M.indptr),  # held: the key's addresses stay theirs
             "boundary": boundary,
             "keep": keep,
+            "before": before,
             "B": (M.indices[boundary] - k, before),
-            "F": (M.indices, M.indptr) if keep is None else (M.indices[keep], M.indptr - before),
         }
         if plans is not None:
             plans[key] = plan
-    B = sp.csr_matrix((M.data[plan["boundary"]], *plan["B"]), shape=(n_rows, n_cols - k))
-    data = M.data if plan["keep"] is None else M.data[plan["keep"]]
-    F = sp.csr_matrix((data, *plan["F"]), shape=(n_rows, k))
-    return F, B
+    return plan
+
+
+def boundary_columns(M: sp.csr_matrix, k: int, plans: dict | None = None) -> sp.csr_matrix:
+    """``M[:, k:]`` alone, as ``split_columns(M, k, plans)[1]`` (the same plan and matrix)."""
+    M = M.tocsr()
+    plan = _split_plan(M, k, plans)
+    return sp.csr_matrix((M.data[plan["boundary"]], *plan["B"]), shape=(M.shape[0], M.shape[1] - k))
 
 
 def disordered(ps: ParticleSet, scene, kernel: Kernel, h: float) -> ParticleSet:

@@ -173,7 +173,7 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
         # 4-6x slower than a 5-smooth length, so the 9-point inverse embeds too (3x faster at
         # N = 400)
         apply = _grid_apply(EmbeddedDirichletInverse(lam_of, N, reach=reach).solve, N)
-        return apply, _is_inverse(apply, d.VFF, check_tol)
+        return apply, _is_inverse(apply, d, check_tol)
     if needs_embedding(N):
         # off the lattice: the inverse of the interior stencil of reach 1 with zero values from
         # the first layer outside (for a wider stencil the odd reflection is not exact
@@ -199,7 +199,7 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
     apply.stacked = apply_stacked
     if not (d.on_lattice and reach == 1):
         return apply, False
-    return apply, _is_inverse(apply, d.VFF, check_tol)
+    return apply, _is_inverse(apply, d, check_tol)
 
 
 def _grid_apply(solve, N: int):
@@ -217,11 +217,12 @@ def _grid_apply(solve, N: int):
     return apply
 
 
-def _is_inverse(apply, A: sp.csr_matrix, tol: float) -> bool:
-    """``apply`` inverts A: relative residual below ``tol`` on a random vector (the transform
-    solvers' self-check, as in ``lattice_solvers.TransformSolver``)."""
-    b = np.random.default_rng(1).standard_normal(A.shape[0])
-    return bool(np.linalg.norm(A @ apply(b) - b) <= tol * np.linalg.norm(b))
+def _is_inverse(apply, d: Discretisation, tol: float) -> bool:
+    """``apply`` inverts V_FF: relative residual below ``tol`` on a random vector (the
+    transform solvers' self-check, as in ``lattice_solvers.TransformSolver``), through
+    ``fluid_product`` (V_FF itself is not formed for it)."""
+    b = np.random.default_rng(1).standard_normal(d.nF)
+    return bool(np.linalg.norm(d.fluid_product("V", apply(b)) - b) <= tol * np.linalg.norm(b))
 
 
 class SaddleOperator:
@@ -240,7 +241,11 @@ class SaddleOperator:
         self.offset = self.coupled and ps_sys.shift_gauge  # the explicit offset c (see above)
         self.nz = self.nq + (1 if self.offset else 0)
         n_eq = self.n_eq
-        self.Dx, self.Dy = _rows(d.DxF, n_eq), _rows(d.DyF, n_eq)
+        # without a closure D_F u is the full rows of D on (u, 0) (``fluid_product``: the same
+        # values), so D's fluid blocks (0.18 GB at N = 1000) are not formed
+        self.Dx = self.Dy = None
+        if d.Q is not None:
+            self.Dx, self.Dy = _rows(d.DxF, n_eq), _rows(d.DyF, n_eq)
         self.GT = sp.vstack([d.Gx @ self.T, d.Gy @ self.T], format="csr")
         self.LT = (_rows(d.L, n_eq) @ self.T).tocsr()
         self.g = ps_sys.gauge
@@ -261,7 +266,11 @@ class SaddleOperator:
 
     def div(self, uv):
         """D u on the equation rows for stacked velocities (u then v)."""
-        nF = self.d.nF
+        d, nF = self.d, self.d.nF
+        if self.Dx is None:
+            return d.fluid_product("Dx", uv[:nF], self.n_eq) + d.fluid_product(
+                "Dy", uv[nF:], self.n_eq
+            )
         return self.Dx @ uv[:nF] + self.Dy @ uv[nF:]
 
     def forces(self, q):

@@ -1,0 +1,88 @@
+"""The whole-process `run` shortcuts of issue 18 (second pass) against what they replace.
+
+* ``Discretisation.fluid_product`` (the full rows of V, Dx, Dy on (x, 0) in place of their
+  fluid column blocks) gives the fluid blocks' products bit for bit (np.array_equal: equal
+  up to the sign of a zero), and ``boundary_columns`` the split's boundary block;
+* the sine transforms on two threads (``scipy.fft.set_workers``, as ``run`` does) give the
+  steady solution bit for bit;
+* the NPZ compressed in memory (``npz_bytes``) reads back as the arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.fft import set_workers
+
+from isph_verify.isph.discretisation import boundary_columns, split_columns
+from isph_verify.isph.solve import discretise
+from isph_verify.isph.steady import SaddleOperator, solve_steady
+from isph_verify.provenance import npz_bytes, write_json_npz
+from isph_verify.scene import Scene, with_overrides
+
+
+def _disc(**keys):
+    return discretise(with_overrides(Scene(), **keys))
+
+
+@pytest.mark.parametrize(
+    "keys",
+    [
+        {"n": 20},
+        {"n": 20, "h_over_dx": 1.5},
+        {"n": 20, "wall_method": 2},
+        {"n": 20, "wall_velocity": "mirror"},
+        {"n": 16, "arrangement": "jittered", "jitter": 0.2},
+    ],
+)
+def test_fluid_product_is_the_fluid_blocks_product(keys):
+    d, system, _ = _disc(**keys)
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal(d.nF)
+    for name, F in (("V", d.VFF), ("Dx", d.DxF), ("Dy", d.DyF)):
+        assert np.array_equal(d.fluid_product(name, x), F @ x), name
+        rows = min(F.shape[0], d.nF + 3)
+        assert np.array_equal(d.fluid_product(name, x, rows), F[:rows] @ x), name
+    # the Schur operator's divergence (fluid_product without a closure) against D_F u
+    op = SaddleOperator(d, system)
+    uv = rng.standard_normal(2 * d.nF)
+    n_eq = op.n_eq
+    ref = d.DxF[:n_eq] @ uv[: d.nF] + d.DyF[:n_eq] @ uv[d.nF :]
+    assert np.array_equal(op.div(uv), ref)
+
+
+def test_boundary_columns_is_the_splits_boundary_block():
+    d, _, _ = _disc(n=12)
+    for name in ("V", "Dx"):
+        M = getattr(d, name)
+        plans: dict = {}
+        B = boundary_columns(M, d.nF, plans)
+        F, B2 = split_columns(M, d.nF, plans)  # reuses the plan, forms the fluid block
+        assert len(plans) == 1
+        for f in ("data", "indices", "indptr"):
+            assert np.array_equal(getattr(B, f), getattr(B2, f)), f
+        assert F.shape == (M.shape[0], d.nF) and F.nnz + B.nnz == M.nnz
+
+
+@pytest.mark.parametrize("keys", [{"n": 63}, {"n": 60}, {"n": 50, "h_over_dx": 1.2}])
+def test_two_transform_threads_give_the_same_bits(keys):
+    # n = 63: the direct DST-I of 64 points; n = 60 (61 prime) and h = 1.2 dx: the
+    # capacitance embedding; both through the pressure Schur complement
+    d, system, _ = _disc(**keys)
+    with set_workers(1):
+        one = solve_steady(d, system, "krylov")
+    with set_workers(2):
+        two = solve_steady(d, system, "krylov")
+    assert one.solver == "krylov-schur" and one.iterations == two.iterations
+    assert np.array_equal(one.u, two.u) and np.array_equal(one.p, two.p)
+
+
+def test_npz_compressed_in_memory_reads_back(tmp_path):
+    rng = np.random.default_rng(0)
+    arrays = {"u": rng.standard_normal(1000), "kind": np.arange(1000) % 3, "ij": np.ones((5, 2))}
+    out, npz = write_json_npz(tmp_path / "r.json", {"a": 1}, arrays, compressed=npz_bytes(arrays))
+    with np.load(npz) as z:
+        assert z.files == list(arrays)
+        for k, v in arrays.items():
+            assert z[k].dtype == v.dtype and np.array_equal(z[k], v), k
+    assert out.read_text().strip().startswith("{")
