@@ -247,7 +247,12 @@ class SaddleOperator:
         if d.Q is not None:
             self.Dx, self.Dy = _rows(d.DxF, n_eq), _rows(d.DyF, n_eq)
         self.GT = sp.vstack([d.Gx @ self.T, d.Gy @ self.T], format="csr")
-        self.LT = (_rows(d.L, n_eq) @ self.T).tocsr()
+        if self.T is ps_sys.T:
+            # the pressure system's own matrix A = L[:n_eq] T: the same product, formed once
+            # (a second copy was 0.1 GB and a sparse product at N = 1000)
+            self.LT = ps_sys.A
+        else:
+            self.LT = (_rows(d.L, n_eq) @ self.T).tocsr()
         self.g = ps_sys.gauge
         self.b_mom = -d.forcing.T.ravel()  # wall velocities and body force, viscous rows
         self.b_ppe = -d.div_wall[: self.n_eq].copy()
