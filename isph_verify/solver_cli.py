@@ -144,13 +144,23 @@ def check_memory(scene: Scene, args, what: str = "memory") -> None:
     )
 
 
-def fft_workers() -> int:
-    """Threads for the sine transforms of a ``run`` command: the cores this process may use.
+# fluid particles per side from which the transforms get threads: pocketfft's threads paid
+# off on the 1000 x 1000 grid (a (2, 1000, 1000) DST-I 42 -> 35 ms with the other core busy)
+# and not on the 404 x 404 one of N = 400 (4.3 and 4.2 ms)
+FFT_THREADS_FROM_N = 600
+
+
+def fft_workers(n_side: int) -> int:
+    """Threads for the sine transforms of a ``run`` command of ``n_side`` particles per side:
+    the cores this process may use on large grids, else 1.
 
     Only the command's own process: study executors call ``solve`` directly and keep one
     thread per case (issue 12). pocketfft splits a multi-dimensional transform into
     independent 1-D lines over its threads, so the results are the same bits (tested)."""
     import os
+
+    if n_side < FFT_THREADS_FROM_N:
+        return 1
 
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -178,7 +188,7 @@ def run(args) -> int:
     check_memory(scene, args)
     from scipy.fft import set_workers
 
-    with set_workers(fft_workers()):
+    with set_workers(fft_workers(scene.n)):
         sol = solve(scene)
     fields = particle_fields(sol)
     from concurrent.futures import ThreadPoolExecutor
