@@ -150,16 +150,19 @@ def _lattice_list(n, kernel, h, period, indptr, indices, offset, offsets, dx):
     W_k, F_k = _kernel_values(kernel, h, r_k)
     rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
     self_k = int(np.flatnonzero((offsets[:, 0] == 0) & (offsets[:, 1] == 0))[0])
+    at = offset.astype(np.intp)  # once: a gather converts a small-integer index every time
+    rx, ry, r, W, F = (np.take(v, at) for v in (rx_k, ry_k, r_k, W_k, F_k))
+    del at
     return NeighbourList(
         indptr=indptr,
         indices=indices,
         rows=rows,
         diag=np.flatnonzero(offset == self_k),
-        rx=rx_k[offset],
-        ry=ry_k[offset],
-        r=r_k[offset],
-        W=W_k[offset],
-        F=F_k[offset],
+        rx=rx,
+        ry=ry,
+        r=r,
+        W=W,
+        F=F,
         n=n,
         h=h,
         on_lattice=True,
@@ -334,7 +337,14 @@ class _PairFactors:
         self.density = nl.row_values(rho)
         self.density += rho[nl.indices]
         self.density **= 2
-        r2 = np.square(nl.r)
+        if nl.offset is not None:  # a lattice: per offset, gathered (the same bits)
+            self.ratio = np.take(self._ratio(nl.offset_r, eta), nl.offset.astype(np.intp))
+            return
+        self.ratio = self._ratio(nl.r, eta)
+
+    @staticmethod
+    def _ratio(r, eta):
+        r2 = np.square(r)
         pos = r2 > 0.0
         if eta == 0.0:
             np.copyto(r2, pos)  # np.where(pos, 1.0, 0.0)
@@ -344,7 +354,7 @@ class _PairFactors:
             den = r2 + eta**2
             np.divide(r2, den, out=r2, where=pos)
             np.copyto(r2, 0.0, where=~pos)
-        self.ratio = r2
+        return r2
 
 
 def _ppe_coef(nl, mass, f: _PairFactors):
