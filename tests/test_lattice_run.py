@@ -86,3 +86,22 @@ def test_npz_compressed_in_memory_reads_back(tmp_path):
         for k, v in arrays.items():
             assert z[k].dtype == v.dtype and np.array_equal(z[k], v), k
     assert out.read_text().strip().startswith("{")
+
+
+@pytest.mark.parametrize("hr, eta_over_h", [(1.0, 0.1), (1.5, 0.0), (1.2, 0.1)])
+def test_pair_ratio_per_offset_is_the_per_pair_ratio(hr, eta_over_h):
+    from dataclasses import replace
+
+    from isph_verify import operators as op
+    from isph_verify.kernels import get_kernel
+    from isph_verify.lattice import cavity_lattice, dummy_layers
+
+    k = get_kernel("cubic")
+    ps = cavity_lattice(14, dummy_layers(k.support * hr))
+    h = hr * ps.dx
+    nl = op.neighbour_list(ps.x, k, h)
+    assert nl.offset is not None
+    rho = op.summation_density(nl, ps.mass)
+    fast = op._PairFactors(nl, rho, eta_over_h * h).ratio
+    pairs = op._PairFactors(replace(nl, offset=None), rho, eta_over_h * h).ratio
+    assert fast.dtype == pairs.dtype and fast.tobytes() == pairs.tobytes()

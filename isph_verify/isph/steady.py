@@ -267,7 +267,14 @@ class SaddleOperator:
     def ppe_rows(self, uv, gp, q):
         """D u - dt (L p - D G p) = D (u + dt G p) - dt L p on the equation rows."""
         dt = self.d.dt
-        return self.div(uv + dt * gp) - dt * (self.LT @ q[: self.nq])
+        w = np.multiply(gp, dt)  # in place from here: the same operations as written above
+        w += uv
+        out = self.div(w)
+        del w
+        lp = self.LT @ q[: self.nq]
+        lp *= dt
+        out -= lp
+        return out
 
     def div(self, uv):
         """D u on the equation rows for stacked velocities (u then v)."""
