@@ -78,7 +78,7 @@ def test_viscous_block_inverted_exactly_by_the_transforms(h_over_dx, n):
 def test_an_inverse_that_is_not_exact_is_not_declared_exact():
     d = discretise(make_scene(n=22, h_over_dx=1.2, mode="steady"))[0]
     apply, _ = steady.viscous_inverse(d)
-    assert not steady._is_inverse(lambda b: 1.001 * apply(b), d.VFF, 1e-10)
+    assert not steady._is_inverse(lambda b: 1.001 * apply(b), d, 1e-10)
 
 
 @pytest.mark.parametrize("method", [1, 2])
