@@ -138,16 +138,16 @@ def _sample_periodic(ps, values_fw, points, method):
     return out if values_fw.ndim > 1 else out[:, 0]
 
 
-def _images(ps, nE: int):
+def _images(ps, nE: int, band_spacings: float = PAD):
     """The first ``nE`` particles and, on a periodic set, their images within a band of
-    ``PAD`` spacings across each periodic boundary (so the triangulation covers the period).
-    Returns (points, index of the particle each point copies)."""
+    ``band_spacings`` spacings across each periodic boundary (so a triangulation covers the
+    period). Returns (points, index of the particle each point copies)."""
     x, idx = ps.x[:nE], np.arange(nE)
     for c, length in enumerate(ps.period or ()):
         if not length:
             continue
         lo, hi = x[:, c].min(), x[:, c].max()
-        band = PAD * ps.dx
+        band = band_spacings * ps.dx
         left, right = x[:, c] < lo + band, x[:, c] > hi - band
         shift = np.zeros(2)
         shift[c] = length
@@ -156,17 +156,60 @@ def _images(ps, nE: int):
     return x, idx
 
 
-def _triangulation(ps, nE: int):
-    """Delaunay triangulation of the first ``nE`` particles (and their periodic images),
-    built once per frozen set."""
-    from scipy.spatial import Delaunay
+# The scattered interpolant is built tile by tile: square tiles of TILE spacings, each
+# triangulated with its particles and a halo of HALO spacings on every side. A point is
+# evaluated by the interpolant of the tile it falls in, so its value depends on the set, the
+# values and the point alone (never on the other points requested with it), and sampling two
+# centrelines triangulates ~1/3 of the particles at 400 x 400 and ~1/7 at 1000 x 1000 instead
+# of all of them. TILE = 4 HALO balances the halo's overhead on whole-domain grids
+# ((TILE + 2 HALO)^2 / TILE^2 = 2.25x the global cost) against lines ((TILE + 2 HALO)^2 / TILE
+# particles per unit length).
+TILE = 48
+HALO = 12
 
-    cached = getattr(ps, "_delaunay", None)
+
+class _Tiles:
+    """The tiling of a frozen set's fluid + wall particles (and their periodic images): the
+    points sorted by x for strip selection, and each used tile's Delaunay triangulation with the
+    particle indices of its vertices (built on first use, cached on the set)."""
+
+    def __init__(self, ps, nE: int):
+        pts, idx = _images(ps, nE, band_spacings=HALO + 2)  # the halo's reach and then some
+        order = np.argsort(pts[:, 0], kind="stable")
+        self.pts, self.idx = pts[order], idx[order]
+        self.xs = self.pts[:, 0]
+        self.lo = ps.x[:nE].min(axis=0)
+        self.size, self.halo = TILE * ps.dx, HALO * ps.dx
+        self.tri: dict = {}
+
+    def of(self, pts: np.ndarray) -> np.ndarray:
+        """(m, 2) integer tile coordinates of (wrapped, clipped) points."""
+        return np.floor((pts - self.lo) / self.size).astype(np.int64)
+
+    def triangulation(self, key: tuple):
+        """Delaunay triangulation of the particles within the halo of tile ``key`` and the
+        particle each vertex is (scipy.spatial.Delaunay, Qhull)."""
+        got = self.tri.get(key)
+        if got is None:
+            from scipy.spatial import Delaunay
+
+            box_lo = self.lo + np.asarray(key) * self.size - self.halo
+            box_hi = box_lo + self.size + 2 * self.halo
+            a = np.searchsorted(self.xs, box_lo[0], side="left")
+            b = np.searchsorted(self.xs, box_hi[0], side="right")
+            y = self.pts[a:b, 1]
+            sel = a + np.flatnonzero((y >= box_lo[1]) & (y <= box_hi[1]))
+            got = (Delaunay(self.pts[sel]), self.idx[sel])
+            self.tri[key] = got
+        return got
+
+
+def _tiles(ps, nE: int) -> _Tiles:
+    cached = getattr(ps, "_tiles", None)
     if cached is None or cached[1] != nE:
-        pts, idx = _images(ps, nE)
-        cached = (Delaunay(pts), nE, idx)
-        ps._delaunay = cached  # the set is frozen: its triangulation never changes
-    return cached[0], cached[2]
+        cached = (_Tiles(ps, nE), nE)
+        ps._tiles = cached  # the set is frozen: its tiles never change
+    return cached[0]
 
 
 def _sample_scattered(ps, values_fw, pts, method):
@@ -177,16 +220,24 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
     """The scattered-data interpolant of fluid + wall values on a disordered set, as a
     function of (m, 2) points (wrapped into a period, clipped to the unit square otherwise).
 
-    Building it is the expensive part (the triangulation, cached on the set, and the
-    Clough-Tocher gradient estimation over every vertex); evaluating it is cheap and pointwise,
-    so a caller that samples the same values at several point sets keeps it (the same bits as
-    one call per point set)."""
+    Tiled (``TILE``, ``HALO``): a point is evaluated by the Clough-Tocher (or linear)
+    interpolant on the Delaunay triangulation of the particles of its tile and their halo. The
+    triangles inside a tile are those of the global triangulation (a Delaunay triangle is
+    determined by its empty circumcircle, of size ~dx); the estimated gradients differ from the
+    global ones by the truncation of Nielson's minimum-curvature condition at the halo's edge
+    (scipy solves it iteratively to tol 1e-6 in either case): measured max difference from the
+    global interpolant on the centrelines of the 400 x 400 jittered (0.2) solution in the
+    report of branch ``jitter``. Exact at the particles (each is a vertex of its own tile's
+    triangulation), walls on the boundary keep every clipped point inside a tile's hull.
+    Triangulations are cached on the set, interpolants per tile in the returned function
+    (the same values at several point sets: the same bits as one call per point set)."""
     from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
 
-    tri, idx = _triangulation(ps, len(values_fw))
+    nE = len(values_fw)
+    tiles = _tiles(ps, nE)
     cls = LinearNDInterpolator if method == "linear" else CloughTocher2DInterpolator
-    interp = cls(tri, values_fw[idx])
-    lo = ps.x[: len(values_fw)].min(axis=0)
+    lo = ps.x[:nE].min(axis=0)
+    built: dict = {}
 
     def evaluate(points):
         pts = np.array(points, dtype=float)
@@ -197,7 +248,17 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
                 pts[:, c] = np.clip(pts[:, c], 0.0, 1.0)
         if not ps.period:
             pts = np.clip(pts, 0.0, 1.0)
-        out = interp(pts)
+        keys = tiles.of(pts)
+        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+        inverse = inverse.ravel()
+        out = np.empty((len(pts),) + values_fw.shape[1:])
+        for t, key in enumerate(map(tuple, uniq.tolist())):  # tiles, not particles
+            interp = built.get(key)
+            if interp is None:
+                tri, idx = tiles.triangulation(key)
+                interp = built[key] = cls(tri, values_fw[idx])
+            at = inverse == t
+            out[at] = interp(pts[at])
         if np.isnan(out).any():  # outside the hull: cannot happen with walls on the boundary
             raise InputError("points: outside the particle set's hull (no wall particles there)")
         return out
