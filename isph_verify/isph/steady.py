@@ -387,37 +387,15 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
     return uv.reshape(2, -1).T, _gauge(op, q), float(res), its
 
 
-def _richardson_step(P, V):
-    """V_hat^-1 = P + P (I - V P) = 2 P - P V P: one step of Richardson iteration on V x = r
-    preconditioned by the lattice inverse P, from x = P r (a fixed linear map, so GMRES stays
-    GMRES). Off the lattice P inverts the interior stencil, not V_FF; with the step the error
-    of the velocity block's approximation, I - V_hat^-1 V, is (I - P V)^2 instead of
-    I - P V. Measured at 400 x 400,
-    jitter 0.2: 59 instead of 76 coupled iterations for one more transform pair and V_FF
-    product per iteration; an exact V_FF^-1 (sparse LU) would give 51, one V-cycle of pyamg's
-    smoothed aggregation or Ruge-Stuben on V_FF 86-87 (slower), the lattice inverse scaled by
-    diag(V_FF) 268."""
-
-    def apply(r):
-        x = P(r)
-        return x + P(r - V(x))
-
-    return apply
-
-
 def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None, inverse=None):
     """GMRES on the whole saddle system, block lower-triangular preconditioner
-    [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil
-    (off the lattice improved by one Richardson step, ``_richardson_step``: a deliberate
-    change, results move within the Krylov tolerance).
+    [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil.
     With ``y`` (off the lattice, ``bordering``): the bordered system, unknown sigma last and
     the row P_g = 0 (preconditioned by the identity). ``inverse``: the ``viscous_inverse(d)``
     pair if already built."""
     op = SaddleOperator(d, ps_sys)
     grid_inv, _ = viscous_inverse(d) if inverse is None else inverse
     Vinv = op.vinv(grid_inv)
-    if not d.on_lattice:
-        Vinv = _richardson_step(Vinv, op.viscous)
     nF, nq = d.nF, op.nz
     m = 2 * nF
     nb = 0 if y is None else 1
