@@ -52,10 +52,10 @@ def test_tiles_reproduce_the_global_interpolant():
 
 
 def test_periodic_set_is_sampled_by_minimum_images():
-    """Channel (period 1 in x) at jitter 0.3, N = 100: points and their images one period
-    away give the same values (to the rounding of the wrap, x + 1 - 1), points within a spacing of the periodic boundary are finite, and
-    a smooth periodic field is interpolated to the accuracy of the cavity's (measured max
-    error 1.2e-4 here, 6.3e-5 at the seam; asserted < 1e-3)."""
+    """Channel (period 1 in x) at jitter 0.3, N = 100: points and their images one period away give
+    the same values (to the rounding of the wrap, x + 1 - 1), points within a spacing of the
+    periodic boundary are finite, and a smooth periodic field is interpolated to the accuracy of
+    the cavity's (measured max error 1.2e-4 here, 6.3e-5 at the seam; asserted < 1e-3)."""
     d = build(make_scene(scene="channel", arrangement="jittered", jitter=0.3, n=100, h_over_dx=1.2))
     x = d.ps.x[: d.nE]
 

@@ -310,14 +310,14 @@ def _rows(A: sp.csr_matrix, k: int) -> sp.csr_matrix:
     return A if k == A.shape[0] else A[:k]
 
 
-def _gmres(A, b, M, rtol, what):
-    """scipy's GMRES(200). Measured and rejected: a hand-written right-preconditioned GMRES
-    with classical Gram-Schmidt on the basis as one array (BLAS level 2, reorthogonalised
-    when needed) took the same CPU time at 1.6e5 to 1e6 unknowns (111 iterations): the
-    orthogonalisation is memory-bound either way. So was scipy's GCROT(20, 10) for the coupled
-    path off the lattice (26% less CPU at 400 x 400 jittered): it stops on the true residual,
-    where GMRES's left-preconditioned test is stricter, and its solutions were 2e-9 from the
-    direct solve's instead of 3e-12 (outside the regression rule)."""
+def _gmres(A, b, M, rtol, what, restart=200):
+    """scipy's GMRES(``restart``, default 200; at most 2000 iterations). Measured and rejected: a
+    hand-written right-preconditioned GMRES with classical Gram-Schmidt on the basis as one
+    array (BLAS level 2, reorthogonalised when needed) took the same CPU time at 1.6e5 to 1e6
+    unknowns (111 iterations): the orthogonalisation is memory-bound either way. So was scipy's
+    GCROT(20, 10) for the coupled path off the lattice (26% less CPU at 400 x 400 jittered): it
+    stops on the true residual, where GMRES's left-preconditioned test is stricter, and its
+    solutions were 2e-9 from the direct solve's instead of 3e-12 (outside the regression rule)."""
     history = []
 
     def cb(pr_norm):
@@ -330,8 +330,8 @@ def _gmres(A, b, M, rtol, what):
             M=M,
             rtol=rtol,
             atol=0.0,
-            restart=200,
-            maxiter=10,
+            restart=restart,
+            maxiter=2000 // restart,
             callback=cb,
             callback_type="pr_norm",
         )
@@ -387,6 +387,16 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
     return uv.reshape(2, -1).T, _gauge(op, q), float(res), its
 
 
+# Off the lattice the coupled GMRES needs 70-85 iterations (N = 400-1000, jitter 0.2): its
+# Krylov basis of 3 N^2 unknowns per vector was the run's memory peak at N = 1000 (82 vectors,
+# 82 x 3e6 x 8 bytes = 2.0 GB of the measured 3.6 GB peak, sampled inside the GMRES).
+# GMRES(50) bounds it to 51 vectors; measured at N = 400: 74 iterations (one restart) instead
+# of 76, in-process solve 3.15-5.08 s against 4.32-4.67 s (less orthogonalisation per
+# iteration); GMRES(30) stagnates more (86 iterations). A deliberate change of the Krylov
+# method: results move within the tolerance (regression rule).
+RESTART_OFF_LATTICE = 50
+
+
 def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None, inverse=None):
     """GMRES on the whole saddle system, block lower-triangular preconditioner
     [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil.
@@ -423,7 +433,12 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
     n = m + nq + nb
     A = spla.LinearOperator((n, n), matvec=K, dtype=float)
     z, its = _gmres(
-        A, b, spla.LinearOperator((n, n), matvec=prec, dtype=float), rtol, "coupled steady system"
+        A,
+        b,
+        spla.LinearOperator((n, n), matvec=prec, dtype=float),
+        rtol,
+        "coupled steady system",
+        restart=200 if d.on_lattice else RESTART_OFF_LATTICE,
     )
     res = np.linalg.norm(K(z) - b) / np.linalg.norm(b)
     return z[:m].reshape(2, nF).T, _gauge(op, z[m : m + nq]), float(res), its
