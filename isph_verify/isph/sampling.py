@@ -9,16 +9,22 @@ of ``scipy.interpolate`` on the run path).
 the particle values by ~1e-5 relative.) ``method="linear"`` gives bilinear interpolation.
 
 Disordered sets (``scattered=True``: the fluid particles are off the lattice) are sampled by
-the Clough-Tocher interpolant ``scipy.interpolate.CloughTocher2DInterpolator`` on the Delaunay
-triangulation of the fluid and wall particles: piecewise cubic, C1, exact at the particles,
+the Clough-Tocher interpolant ``scipy.interpolate.CloughTocher2DInterpolator`` on Delaunay
+triangulations of the fluid and wall particles: piecewise cubic, C1, exact at the particles,
 with gradients estimated by Nielson's (1983) minimum-curvature condition as in Renka & Cline
-(Rocky Mountain J. Math. 14, 1984); on a smooth field at jitter 0.3 its maximum error
-falls from 8.4e-3 to 6.0e-4 from N = 20 to 80 (order 1.9, tests/test_disorder_solver.py),
-below the SPH solution error (O(dx) against the FEM). It
+(Rocky Mountain J. Math. 14, 1984). It is built per tile (``TILE`` spacings, with a halo of
+``HALO``; ``scattered_interpolant``), so sampling two centrelines triangulates a band around
+them, not the whole set; it differs from the interpolant on the whole set by the truncation of
+the gradient estimate at the halo's edge, measured 1.5e-9 to 8.4e-9 on a smooth field of size 1
+(N = 20..160, jitter 0.3) and 2.8e-10 to 5.3e-10 relative on the centrelines of the 400 x 400
+jittered (0.2) solution, the level at which the whole-set interpolant itself depends on the
+order of its vertices. On a smooth field at jitter 0.3 its maximum error falls from 8.4e-3 to
+6.0e-4 from N = 20 to 80 (order 1.9, tests/test_disorder_solver.py) and to 1.3e-4 at
+N = 160, below the SPH solution error (O(dx) against the FEM). It
 is chosen over an SPH or MLS interpolant because it reproduces the particle values exactly
 (as the lattice spline does), so sampling adds no smoothing of its own; the walls span the
-boundary of the domain, so every clipped point lies inside the triangulation's hull.
-``method="linear"`` gives the piecewise-linear interpolant on the same triangulation. The
+boundary of the domain, so every clipped point lies inside its tile's hull.
+``method="linear"`` gives the piecewise-linear interpolant on the same triangulations. The
 scattered interpolators are imported only when a disordered set is sampled.
 """
 
@@ -217,20 +223,22 @@ def _sample_scattered(ps, values_fw, pts, method):
 
 
 def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
-    """The scattered-data interpolant of fluid + wall values on a disordered set, as a
-    function of (m, 2) points (wrapped into a period, clipped to the unit square otherwise).
+    """The scattered-data interpolant of fluid + wall values on a disordered set, as a function of
+    (m, 2) points (wrapped into a period, clipped to the unit square otherwise).
 
     Tiled (``TILE``, ``HALO``): a point is evaluated by the Clough-Tocher (or linear)
-    interpolant on the Delaunay triangulation of the particles of its tile and their halo. The
-    triangles inside a tile are those of the global triangulation (a Delaunay triangle is
-    determined by its empty circumcircle, of size ~dx); the estimated gradients differ from the
+    interpolant on the Delaunay triangulation of the particles of its tile and their halo. Away
+    from the halo's edge the triangles are those of the global triangulation (a Delaunay
+    triangle is determined by its empty circumcircle, of size ~dx), up to Qhull's choice among
+    cocircular points (the wall lattice); the estimated gradients differ from the
     global ones by the truncation of Nielson's minimum-curvature condition at the halo's edge
     (scipy solves it iteratively to tol 1e-6 in either case): measured max difference from the
-    global interpolant on the centrelines of the 400 x 400 jittered (0.2) solution in the
-    report of branch ``jitter``. Exact at the particles (each is a vertex of its own tile's
-    triangulation), walls on the boundary keep every clipped point inside a tile's hull.
-    Triangulations are cached on the set, interpolants per tile in the returned function
-    (the same values at several point sets: the same bits as one call per point set)."""
+    global interpolant on the centrelines of the 400 x 400 jittered (0.2) solution at TILE = 48,
+    HALO = 12: 4.8e-10 (u), 2.8e-10 (v), 5.3e-10 (p) relative to each field's maximum (TILE = 32,
+    HALO = 8: 6e-8 to 4e-7; HALO = 4: 2e-5 to 8e-5). Exact at the particles (each is a vertex of its
+    own tile's triangulation), walls on the boundary keep every clipped point inside a tile's hull.
+    Triangulations are cached on the set, interpolants per tile in the returned function (the
+    same values at several point sets: the same bits as one call per point set)."""
     from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
 
     nE = len(values_fw)
