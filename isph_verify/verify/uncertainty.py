@@ -96,6 +96,22 @@ def _sigma(phi, fit, nw, n_par) -> float:
     return float(np.sqrt(np.sum(nw * (phi - fit) ** 2) / (len(phi) - n_par)))
 
 
+def _s2_scan(h, phi, nw, grid) -> np.ndarray:
+    """The weighted residual sum of squares of phi ~ phi0 + alpha h^p at every p of ``grid``
+    at once (the two-parameter least squares in closed form: weighted means and the
+    covariance of h^p with phi), instead of one ``lstsq`` per p (1600 of them per fit).
+    Only its argmin is used, to bracket the minimum that ``s2`` itself then refines."""
+    wsum = nw.sum()
+    x = h[None, :] ** grid[:, None]  # (p, level)
+    x = x - (x @ nw / wsum)[:, None]
+    dphi = phi - (nw @ phi) / wsum
+    sxx = (x * x) @ nw
+    sxy = x @ (nw * dphi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = float(nw @ (dphi * dphi)) - sxy * sxy / sxx
+    return np.where(np.isfinite(out), out, np.inf)
+
+
 def _fit_re(h, phi, nw) -> dict:
     """delta_RE = alpha h^p by least squares (phi0, alpha, p free; module docstring)."""
 
@@ -106,13 +122,19 @@ def _fit_re(h, phi, nw) -> dict:
     lo, hi, step = P_SCAN
     grid = np.arange(lo, hi + step / 2, step)
     grid = grid[np.abs(grid) > step / 2]  # p = 0 makes h^p collinear with the constant
-    vals = np.array([s2(p) for p in grid])  # a scalar scan over p, not over data
-    k = int(np.argmin(vals))
+    # the scan in closed form, then the near-minimal p (within its rounding, 1e-9 of the
+    # total sum of squares) judged by s2 itself: the same bracket as one lstsq per p
+    scan = _s2_scan(h, phi, nw, grid)
+    total = float(np.sum(nw * (phi - (nw @ phi) / nw.sum()) ** 2))
+    near = np.flatnonzero(scan <= scan.min() + 1e-9 * total + 1e-300)
+    near = np.sort(near[np.argsort(scan[near], kind="stable")[:64]])
+    k = int(near[np.argmin([s2(grid[i]) for i in near])])
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
     if a < 0 < b:
         a, b = (a, -step / 2) if grid[k] < 0 else (step / 2, b)
     res = minimize_scalar(s2, bounds=(a, b), method="bounded", options={"xatol": 1e-10})
-    p = float(res.x) if res.fun <= vals[k] else float(grid[k])
+    s2_k = s2(grid[k])
+    p = float(res.x) if res.fun <= s2_k else float(grid[k])
     (phi0, alpha), fit = _linear_fit(np.column_stack([np.ones_like(h), h**p]), phi, nw)
     return {
         "estimator": "RE",
