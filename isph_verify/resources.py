@@ -10,6 +10,8 @@ the largest size that fits, before anything is allocated.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 from pathlib import Path
 
 from .errors import InputError
@@ -270,3 +272,26 @@ def one_blas_thread():
     from threadpoolctl import threadpool_limits
 
     return threadpool_limits(limits=1, user_api="blas")
+
+
+AMG_SEED = 20241215  # the legacy global RNG's seed around pyamg's set-up (``seeded_legacy_rng``)
+
+
+@contextmanager
+def seeded_legacy_rng(seed: int = AMG_SEED):
+    """numpy's legacy global RNG seeded for the duration, and restored afterwards.
+
+    pyamg's smoothed aggregation estimates spectral radii (the prolongation smoother's
+    weight) by Arnoldi from ``np.random.rand`` start vectors, so an unseeded process gets a
+    slightly different hierarchy each run: two solves of the 400 x 400 jittered null vector
+    differed by 5e-9 - 3e-8 and the steady fields by 1e-13. Seeding it makes the set-up, and
+    every result after it, the same bits in every run and executor (the brief's "same
+    inputs, same bits"); the caller's own use of the global RNG is not disturbed."""
+    import numpy as np
+
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        yield
+    finally:
+        np.random.set_state(state)

@@ -83,13 +83,14 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     import pyamg
 
     from ..errors import NumericalError
-    from ..resources import one_blas_thread
+    from ..resources import one_blas_thread, seeded_legacy_rng
 
     # small dense kernels throughout: one BLAS thread (resources.one_blas_thread)
     limit = one_blas_thread()
     its: list = []
     with limit:
-        ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
+        with seeded_legacy_rng():  # its spectral-radius estimates draw np.random.rand
+            ml = pyamg.smoothed_aggregation_solver(A, symmetry="nonsymmetric", max_coarse=500)
         x, _ = spla.gmres(
             A,
             b,
