@@ -326,17 +326,9 @@ def max_stable_courant(
             window = _scan_stable(op, top, c0, evals)
             if window is not None:
                 return _window_result(op, window, c0, evals, t0, m0, ok_all, rtol)
-            return {
-                "max_courant": 0.0,
-                "unstable_courant": lo,
-                "rho_at_max": f_lo + 1.0,
-                "evaluations": [[c, r] for c, r in evals],
-                "matvecs": op.matvecs - m0,
-                "seconds": time.perf_counter() - t0,
-                "converged": bool(ok_all),
-                "method": "no stable C found down to 1e-4 of the viscous limit",
-                "rtol": rtol,
-            }
+            out = _no_stable(evals, op, m0, t0, ok_all, rtol, lo, f_lo + 1.0)
+            out["method"] = "no stable C found down to 1e-4 of the viscous limit"
+            return out
     side = 0
     while hi - lo > rtol * lo:
         c = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
@@ -451,7 +443,6 @@ def _window_result(op, window, c0, evals, t0, m0, ok_all, rtol) -> dict:
         "max_courant": c_max,
         "unstable_courant": c_unstable,
         "rho_at_max": [r for c, r in evals if c == c_max][-1],
-        "evaluations": [[c, r] for c, r in evals],
         "converged": bool(ok_all),
         "method": "full-rho scan and bisection (the left end's limit is not the whole "
         f"spectrum's); edge to {WINDOW_RTOL:g}",
