@@ -18,23 +18,38 @@ BYTES_PER_PAIR = 210.0
 BUILD_S_PER_PAIR = 0.55e-6
 STEADY_S_PER_FLUID = 1.0e-5
 STEP_S_PER_PAIR = 1.2e-8  # one march step: 8 sparse products + one LU solve, per pair
+# Sparse LU of the steady saddle system (``steady.solve_steady`` "direct": --solver direct,
+# N <= 40, periodic scenes): its fill grows faster than the unknowns. Power laws through the
+# measured periodic channel, SuperLU with MMD on K^T K (``steady``): N = 140, h = 1.2 dx
+# (58,800 unknowns, 21-point stencil) 25 s and 1.4 GB above the interpreter; N = 100 and
+# 140 at h = dx and 1.2 dx give the exponents (time 1.6 in the unknowns, memory 1.36; both
+# about linear in the stencil). An estimate for scheduling and the up-front memory refusal.
+LU_REF_UNKNOWNS, LU_REF_STENCIL = 58_800, 21
+LU_REF_S, LU_REF_GB = 25.0, 1.4
+LU_TIME_EXPONENT, LU_MEMORY_EXPONENT = 1.6, 1.36
+# Off the lattice (``arrangement`` jittered or relaxed): a tree neighbour search and the
+# coupled GMRES with the PPE's null vector instead of the transform Schur path. Measured at
+# 400 x 400 and 1000 x 1000, jitter 0.2, against the lattice (README, "Third pass"): whole
+# run 3.6x and 7.6x, peak memory 1.85x and 2.1x.
+OFF_LATTICE_BUILD, OFF_LATTICE_SOLVE, OFF_LATTICE_MEMORY = 2.0, 5.0, 2.1
 
 
 def _counts(scene: Scene, layers: int) -> tuple:
-    """(fluid, wall, dummy) particles of the scene's set (closed form for the cavity)."""
+    """(fluid, wall, dummy) particles of the scene's set (closed form for the cavity) and
+    whether it is periodic."""
     if scene.scene == "cavity":
         side = scene.n + 2 + 2 * layers
-        return scene.n**2, 4 * (scene.n + 1), side * side - (scene.n + 2) ** 2
+        return scene.n**2, 4 * (scene.n + 1), side * side - (scene.n + 2) ** 2, False
     from ..scenes import SCENES
 
     ps = SCENES.get(scene.scene).particles(scene)  # arrays only, no neighbour list
-    return len(ps.fluid), len(ps.wall), len(ps.dummy)
+    return len(ps.fluid), len(ps.wall), len(ps.dummy), ps.period is not None
 
 
 def estimate(scene: Scene) -> dict:
     k = get_kernel(scene.kernel)
     layers = dummy_layers(k.support * scene.h_over_dx)
-    nf, nw, nd = _counts(scene, layers)
+    nf, nw, nd, periodic = _counts(scene, layers)
     layers = layers if nd else 0
     particles = nf + nw + nd
     stencil = len(lattice_offsets(k, scene.h_over_dx)) + 1
@@ -56,14 +71,43 @@ def estimate(scene: Scene) -> dict:
         "memory_gb": pairs * BYTES_PER_PAIR / 1e9,
         "build_s": pairs * BUILD_S_PER_PAIR,
     }
+    off = scene.arrangement != "lattice"
+    if off:
+        est["memory_gb"] *= OFF_LATTICE_MEMORY
+        est["build_s"] *= OFF_LATTICE_BUILD
     if scene.mode == "steady":
-        est["solve_s"] = scene.n**2 * STEADY_S_PER_FLUID
+        est["solver_path"] = steady_path(scene, periodic)
+        if est["solver_path"] == "direct":
+            unknowns = 3 * nf + nw
+            est["solve_s"] = direct_seconds(unknowns, stencil)
+            est["memory_gb"] += direct_memory_gb(unknowns, stencil)
+        else:
+            est["solve_s"] = nf * STEADY_S_PER_FLUID * (OFF_LATTICE_SOLVE if off else 1.0)
     else:
         # the slowest Stokes mode of the unit cavity decays like exp(-52 t) (nu = 1)
         t_end = scene.t_end if scene.t_end else np.log(1.0 / scene.steady_tol) / 52.0 + 0.1
         est["steps"] = int(np.ceil(t_end / scene.dt))
         est["solve_s"] = est["steps"] * pairs * STEP_S_PER_PAIR
     return est
+
+
+def steady_path(scene: Scene, periodic: bool) -> str:
+    """``"direct"`` or ``"krylov"``: the path ``steady.solve_steady`` takes for the scene
+    (sparse LU for ``solver = "direct"``, for ``auto`` up to 40 particles per side, and for
+    periodic sets, whose transforms the Krylov preconditioners do not have)."""
+    if scene.solver == "direct" or (scene.solver == "auto" and scene.n <= 40) or periodic:
+        return "direct"
+    return "krylov"
+
+
+def direct_seconds(unknowns: int, stencil: int) -> float:
+    """Estimated sparse-LU time of a steady system (``LU_REF_S`` scaled by power laws)."""
+    return LU_REF_S * (unknowns / LU_REF_UNKNOWNS) ** LU_TIME_EXPONENT * stencil / LU_REF_STENCIL
+
+
+def direct_memory_gb(unknowns: int, stencil: int) -> float:
+    """Estimated memory of the sparse-LU factors of a steady system."""
+    return LU_REF_GB * (unknowns / LU_REF_UNKNOWNS) ** LU_MEMORY_EXPONENT * stencil / LU_REF_STENCIL
 
 
 def stability_summary(scene: Scene) -> dict:

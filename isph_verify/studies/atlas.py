@@ -517,6 +517,8 @@ def estimate_point(params: dict) -> dict:
     n = params.get("n", 20)
     if params.get("group") == "n":
         return _size_point_estimate(n)
+    if params.get("group") == "limit":
+        return {"time_s": _limit_seconds(params), "memory_gb": 0.0}
     cost = {
         "limit": 0.2,
         "observed": 1.0,
@@ -588,6 +590,19 @@ def assemble(records: list[dict], profile: str) -> dict:
         ],
         "extremes": extremes,
     }
+
+
+def _limit_seconds(params: dict) -> float:
+    """The stable-limit search (``stability.max_stable_courant``) of one point: its dense or
+    ARPACK spectra cost about the stencil's area times the state size, more for the explicit
+    pressure closures of Methods 2 and 3. Fitted on the full atlas (1 s at N = 20, h = dx,
+    cubic, Method 1; 20x at the quintic's h = 2.5 dx support, 7.5 dx; Methods 2, 3 about
+    2x): a scheduling estimate, not a bound."""
+    from ..kernels import get_kernel
+
+    reach = get_kernel(params.get("kernel", "cubic")).support * params.get("h_over_dx", 1.0)
+    method = 1.0 if params.get("wall_method", 1) == 1 else 2.0
+    return 1.0 * (reach / 2.0) ** 2 * method * (params.get("n", 20) / 20.0) ** 2
 
 
 def _size_point_estimate(n: int) -> dict:

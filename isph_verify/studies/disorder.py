@@ -369,7 +369,75 @@ def cost(params: dict) -> dict:
     }
 
 
-register_producer("disorder_convergence", convergence, version="1")
-register_producer("disorder_taylor", taylor, version="1")
+def _scene_costs(scenes) -> dict:
+    """Summed plan time and largest plan memory (``isph.plan.estimate``) of the scenes."""
+    from ..isph.plan import estimate
+
+    t, m = 0.0, 0.0
+    for scene in scenes:
+        e = estimate(scene)
+        t += e["build_s"] + e["solve_s"]
+        m = max(m, e["memory_gb"])
+    return {"time_s": t, "memory_gb": m}
+
+
+def _convergence_estimate(params: dict) -> dict:
+    name = params.get("scene", "cavity")
+    arrangement, jitter = _arrangement(params["arrangement"])
+    sizes = [int(n) for n in params["sizes"]]
+    seeds = params.get("seeds", [0]) if jitter > 0 else [0]
+    hs = h_over_dx_schedule(
+        sizes,
+        params.get("h_over_dx", 1.2),
+        params.get("h_mode", "fixed"),
+        params.get("alpha", 0.5),
+        name,
+    )
+    scenes = [
+        _case_scene(name, params, n, hdx, arrangement, jitter, int(seed))
+        for n, hdx in zip(sizes, hs)
+        for seed in seeds
+    ]
+    return _scene_costs(scenes)
+
+
+# The stable-window search of the march's C on a disordered set (``stability``
+# ``max_stable_courant``: dense spectra up to 3000 unknowns, ARPACK scans beyond): measured
+# about 100 s per operator set at N = 100 (2 x 10^4 unknowns), scaled like N^3 (unknowns^1.5).
+WINDOW_SEARCH_S_AT_100 = 100.0
+
+
+def _cost_estimate(params: dict) -> dict:
+    from ..scene import make_scene
+
+    n = int(params["n"])
+    scenes = [
+        make_scene(
+            n=n,
+            h_over_dx=float(params.get("h_over_dx", 1.2)),
+            arrangement="jittered",
+            jitter=float(params["jitter"]),
+            seed=int(params.get("seed", 0)),
+            operators=ops,
+            mode="steady",
+        )
+        for ops in ("sph", "corrected")
+    ]
+    e = _scene_costs(scenes)
+    e["time_s"] += 2 * WINDOW_SEARCH_S_AT_100 * (n / 100) ** 3
+    return e
+
+
+def _taylor_estimate(params: dict) -> dict:
+    # 2 operator sets x (each jitter + the relaxed set) Taylor statistics on an n_side^2
+    # patch and the operator error at each size: operator builds only (about 4 s at the full
+    # profile's sizes 25 ... 200)
+    sizes = params.get("sizes", (25, 50))
+    per = sum(int(n) ** 2 for n in sizes) * 2e-5
+    return {"time_s": 2 * (len(params["jitters"]) + 1) * per / 2, "memory_gb": 0.1}
+
+
+register_producer("disorder_convergence", convergence, estimate=_convergence_estimate, version="1")
+register_producer("disorder_taylor", taylor, estimate=_taylor_estimate, version="1")
 # measured costs; version 2: the stable window of the march (min_courant)
-register_producer("disorder_cost", cost, version="2", volatile=True)
+register_producer("disorder_cost", cost, estimate=_cost_estimate, version="2", volatile=True)

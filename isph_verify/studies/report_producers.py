@@ -423,8 +423,9 @@ def _mms_estimate(params: dict) -> dict:
     n_op = max(params["operator_sizes"])
     n_s = max(params["solver_sizes"])
     n_f = max(params["fem_sizes"])
-    t = 2e-4 * n_op**2 + len(params["methods"]) * 1.5e-3 * n_s**2 + 3e-3 * n_f**2
-    return {"time_s": 3.0 + t, "memory_gb": 0.3}
+    # recalibrated on the full profile (measured 5.9 s, the old coefficients gave 40 s)
+    t = 3e-5 * n_op**2 + len(params["methods"]) * 2.2e-4 * n_s**2 + 4.5e-4 * n_f**2
+    return {"time_s": 1.0 + t, "memory_gb": 0.3}
 
 
 def norms(params: dict) -> dict:
@@ -516,8 +517,10 @@ def _trim_self_ref(sr: dict) -> dict:
 def _norms_estimate(params: dict) -> dict:
     ms = len(params["methods"])
     t = 1e-4 * params["fem_n"] ** 2 * 2
-    t += ms * sum(1.2e-3 * n * n for n in params["sizes"])
-    t += ms * sum(1.2e-3 * n * n for n in params["reg_sizes"])
+    # a lattice solve and its metrics: about 2.5e-5 s per fluid particle (full profile
+    # measured 4.9 s; 1.2e-3 before the transform solves gave 160 s)
+    t += ms * sum(2.5e-5 * n * n for n in params["sizes"])
+    t += ms * sum(2.5e-5 * n * n for n in params["reg_sizes"])
     t += 3.0 if params.get("lightning") else 0.0
     return {"time_s": 1.0 + t, "memory_gb": 0.4}
 

@@ -72,5 +72,38 @@ def regularised_lid(params: dict) -> dict:
     }
 
 
-register_producer("scene_errors", scene_errors, version="1")
-register_producer("regularised_lid", regularised_lid, version="1")
+def _plan_seconds(scenes) -> float:
+    from ..isph.plan import estimate
+
+    return sum(e["build_s"] + e["solve_s"] for e in map(estimate, scenes))
+
+
+def _scene_errors_estimate(params: dict) -> dict:
+    from ..scene import make_scene
+
+    base = dict(params.get("keys", {}))
+    scenes = [
+        make_scene(scene=params["scene"], n=n, **base, **var)
+        for var in params["variants"]
+        for n in params["sizes"]
+    ]
+    return {"time_s": _plan_seconds(scenes), "memory_gb": 0.3}
+
+
+def _regularised_lid_estimate(params: dict) -> dict:
+    from ..scene import make_scene
+
+    scenes = [
+        make_scene(n=n, lid_profile="regularised", wall_method=m, wall_velocity=c)
+        for m in params["wall_methods"]
+        for c in params["closures"]
+        for n in params["sizes"]
+    ]
+    fem = 1e-4 * int(params.get("reference_n") or 0) ** 2  # the FEM reference (lightning: 0)
+    return {"time_s": fem + _plan_seconds(scenes), "memory_gb": 0.3}
+
+
+register_producer("scene_errors", scene_errors, estimate=_scene_errors_estimate, version="1")
+register_producer(
+    "regularised_lid", regularised_lid, estimate=_regularised_lid_estimate, version="1"
+)
