@@ -57,7 +57,16 @@ def die_once(params):
     return {"x": params["x"]}
 
 
+def blas_threads(params):
+    """The BLAS thread counts the case runs with (threadpoolctl)."""
+    from threadpoolctl import threadpool_info
+
+    counts = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    return {"blas_threads": counts, "x": params["x"]}
+
+
 register_producer("t_square", square, estimate=square_estimate)
+register_producer("t_blas_threads", blas_threads, volatile=True)
 register_producer("t_boom", boom)
 register_producer("t_nonfinite", nonfinite)
 register_producer("t_marker", marker, estimate=lambda p: {"time_s": 1.0, "memory_gb": p["mem"]})

@@ -527,3 +527,15 @@ def test_fresh_recomputes_everything(tmp_path):
         run_study(cases, tmp_path, quiet=True, fresh=True).line
         == "2 cases: 2 computed, 0 reused, 0 failed"
     )
+
+
+def test_serial_executor_runs_each_case_with_one_blas_thread(tmp_path):
+    """Issue 12: one BLAS thread per case in every executor, the serial one included, even
+    when the calling process allows more (a Python caller that did not go through the CLI)."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        outer = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+        res = run_study([make_case("t_blas_threads", {"x": 1})], tmp_path, quiet=True)
+    assert outer and max(outer) == 2  # the caller's setting, so the check below can fail
+    assert res.results[0].record["blas_threads"] == [1] * len(outer)

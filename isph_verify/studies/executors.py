@@ -96,7 +96,7 @@ def compute(fn, params: dict) -> dict:
 
 
 class Serial:
-    """In this process, one case after another."""
+    """In this process, one case after another, each with one BLAS/OpenMP thread."""
 
     name = "serial"
     workers = 1
@@ -115,10 +115,17 @@ class Serial:
         return physical_memory_gb()
 
     def map(self, tasks, on_start=None):
+        from threadpoolctl import threadpool_limits
+
         for tag, fn, params in tasks:
             if on_start is not None:
                 on_start(tag)
-            yield tag, compute(fn, params)
+            # one BLAS/OpenMP thread per case here too, whatever this process was started
+            # with (the CLI sets the variables, a Python caller may not): the other executors'
+            # workers have one, and a threaded BLAS adds its partial sums in another order
+            with threadpool_limits(limits=1):
+                res = compute(fn, params)
+            yield tag, res
 
     def close(self):
         pass
