@@ -242,12 +242,19 @@ class EmbeddedDirichletInverse:
             rhs = np.concatenate(
                 [yH.reshape(lead + (-1,)), np.swapaxes(yV, -1, -2).reshape(lead + (-1,))], -1
             )
-            s = -lu_solve(self._lu, rhs.reshape(-1, rhs.shape[-1]).T).T.reshape(rhs.shape)
+            # check_finite=False: the factors were formed here from finite eigenvalues, and the
+            # check scanned all of them on every call (1 ms of 3.6 at N = 400); the same bits
+            s = -lu_solve(
+                self._lu, rhs.reshape(-1, rhs.shape[-1]).T, check_finite=False
+            ).T.reshape(rhs.shape)
             sH = s[..., : len(A) * w].reshape(lead + (len(A), w))
             sV = s[..., len(A) * w :].reshape(lead + (len(B), n))
-            # transform of R^T s: the field sH on rows A, sV^T on columns B
-            G = S[:, A] @ (sH @ S[:w]) + (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
-            Y += G * self.Minv
+            # transform of R^T s: the field sH on rows A, sV^T on columns B; in place (the
+            # same operations as Y += (G_H + G_V) * Minv, no further m x m temporaries)
+            G = S[:, A] @ (sH @ S[:w])
+            G += (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
+            G *= self.Minv
+            Y += G
         return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True)[
             ..., o : o + n, o : o + n
         ]
