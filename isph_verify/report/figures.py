@@ -50,8 +50,32 @@ def line_panels(panels, ncols=2, width=5.2, height=3.6, sharex=False) -> str:
             ax.legend(fontsize=7.5, loc=panel.get("legend", "best"))
     for ax in axes.ravel()[len(panels) :]:
         ax.set_visible(False)
-    fig.tight_layout()
+    _panel_margins(fig, nrows, ncols, width, height)
     return to_data_uri(fig)
+
+
+# Margins of ``line_panels`` in inches: tick labels and axis label on the left and below each
+# panel, the title above it. Fixed instead of ``tight_layout``, which draws the whole figure
+# once more only to measure its text (a third of the rendering time of a four-panel log-log
+# figure; the quick report draws ten such figures).
+PANEL_MARGINS = {"left": 0.85, "right": 0.2, "bottom": 0.6, "top": 0.35, "wspace": 1.05}
+PANEL_MARGINS["hspace"] = 0.95
+
+
+def _panel_margins(fig, nrows: int, ncols: int, width: float, height: float) -> None:
+    """``subplots_adjust`` for ``PANEL_MARGINS`` on panels of ``width`` x ``height`` in."""
+    m = PANEL_MARGINS
+    W, H = width * ncols, height * nrows
+    ax_w = (W - m["left"] - m["right"] - (ncols - 1) * m["wspace"]) / ncols
+    ax_h = (H - m["bottom"] - m["top"] - (nrows - 1) * m["hspace"]) / nrows
+    fig.subplots_adjust(
+        left=m["left"] / W,
+        right=1.0 - m["right"] / W,
+        bottom=m["bottom"] / H,
+        top=1.0 - m["top"] / H,
+        wspace=m["wspace"] / ax_w,
+        hspace=m["hspace"] / ax_h,
+    )
 
 
 def lattice_grid(fields: dict, key: str) -> np.ndarray:

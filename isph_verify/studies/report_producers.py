@@ -20,6 +20,7 @@ measured); ``--fresh`` re-measures it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import time
 
@@ -159,6 +160,17 @@ def _reference_estimate(params: dict) -> dict:
 # ---- lightning (the second, independent reference) ----------------------------------------
 
 
+@functools.lru_cache(maxsize=2)
+def _lightning_solution(lid: str):
+    """``solve_lightning(lid)`` at its defaults, once per process: the ``lightning`` job of a
+    lid and the ``norms`` job (``lightning: true``) both read it, and a serial report ran it
+    twice per lid (the same arithmetic, so the same bits; the solution's evaluation cache
+    holds only values of its own fields)."""
+    from ..references.lightning import solve_lightning
+
+    return solve_lightning(lid)
+
+
 def lightning(params: dict) -> dict:
     """The lightning Stokes reference (``references.lightning``) for a lid profile: its
     record (``summary``, the FEM record layout) and, with ``convergence``, the solver's own
@@ -166,7 +178,7 @@ def lightning(params: dict) -> dict:
     from ..references import lightning as lt
 
     lid = params.get("lid", "uniform")
-    sol = lt.solve_lightning(lid)
+    sol = _lightning_solution(lid)
     rec = {"lid": lid, "scene": lt.scene(sol), **lt.summary(sol)}
     if params.get("convergence"):
         rec["convergence"] = lt.convergence_table(lid, n_poles=tuple(params["convergence"]))
@@ -443,9 +455,7 @@ def norms(params: dict) -> dict:
     rec = {"fem_n": params["fem_n"], "radii": params["radii"], "uniform": {}, "regularised": {}}
     light = {}
     if params.get("lightning"):
-        from ..references.lightning import solve_lightning
-
-        light = {lid: solve_lightning(lid) for lid in ("uniform", "regularised")}
+        light = {lid: _lightning_solution(lid) for lid in ("uniform", "regularised")}
         rec["against_lightning"] = {"uniform": {}, "regularised": {}}
     fem = solve_stokes(params["fem_n"], lid="uniform")
     for m in params["methods"]:
