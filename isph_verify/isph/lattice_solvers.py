@@ -244,9 +244,8 @@ class EmbeddedDirichletInverse:
             )
             # check_finite=False: the factors were formed here from finite eigenvalues, and the
             # check scanned all of them on every call (1 ms of 3.6 at N = 400); the same bits
-            s = -lu_solve(
-                self._lu, rhs.reshape(-1, rhs.shape[-1]).T, check_finite=False
-            ).T.reshape(rhs.shape)
+            rhs = rhs.reshape(-1, rhs.shape[-1]).T
+            s = -lu_solve(self._lu, rhs, check_finite=False).T.reshape(lead + (-1,))
             sH = s[..., : len(A) * w].reshape(lead + (len(A), w))
             sV = s[..., len(A) * w :].reshape(lead + (len(B), n))
             # transform of R^T s: the field sH on rows A, sV^T on columns B; in place (the
