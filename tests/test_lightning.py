@@ -338,3 +338,20 @@ def test_cli_unreachable_tolerance_exit_3_nothing_written(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--tol" in err[0] and "Traceback" not in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_report_jobs_share_one_solution_per_lid(uniform, regularised):
+    """The report's lightning and norms jobs read ``_lightning_solution`` (one solve per lid
+    per process): the same coefficients, bit for bit, as a solve of its own."""
+    from isph_verify.studies import report_producers as rp
+
+    rp._lightning_solution.cache_clear()
+    for lid, fresh in (("uniform", uniform), ("regularised", regularised)):
+        sol = rp._lightning_solution(lid)
+        assert rp._lightning_solution(lid) is sol
+        assert (sol.lid, sol.n_poles, sol.degree) == (fresh.lid, fresh.n_poles, fresh.degree)
+        assert np.array_equal(sol.coef_f, fresh.coef_f)
+        assert np.array_equal(sol.coef_g, fresh.coef_g)
+        assert sol.p_mean == fresh.p_mean
+    assert rp._lightning_solution.cache_info().misses == 2
+    rp._lightning_solution.cache_clear()
