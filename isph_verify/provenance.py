@@ -245,14 +245,16 @@ def write_npz(path, **arrays) -> None:
     write_outputs([(path, lambda fh: _savez(fh, arrays))])
 
 
-def _savez(fh, arrays: dict) -> None:
+def _savez(fh, arrays) -> None:
     """``np.savez_compressed`` at zlib level 1 instead of 6: measured on a 400 x 400 run,
     half the time (0.35 s instead of 0.64 s) for a file 5 % larger (3.71 MB, 3.55 MB;
-    stored: 11.8 MB). Read back by ``np.load`` like any NPZ."""
+    stored: 11.8 MB). Read back by ``np.load`` like any NPZ. ``arrays``: a dict or an
+    iterable of (name, array) pairs, written in that order."""
     import zipfile
 
+    members = arrays.items() if isinstance(arrays, dict) else arrays
     with zipfile.ZipFile(fh, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as z:
-        for name, value in arrays.items():
+        for name, value in members:
             with z.open(name + ".npy", "w", force_zip64=True) as f:
                 np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
 
@@ -265,6 +267,25 @@ def npz_bytes(arrays: dict) -> bytes:
 
     buf = io.BytesIO()
     _savez(buf, arrays)
+    return buf.getvalue()
+
+
+def npz_bytes_streamed(first: dict, rest) -> bytes:
+    """``npz_bytes({**first, **rest.result()})``, with ``first``'s members compressed while
+    ``rest`` (a ``concurrent.futures.Future`` of the remaining arrays) is still being computed:
+    ``run`` compresses the particle positions, kinds and lattice indices in a worker thread
+    during the solve (zlib releases the GIL) and hands it the fields when they exist. The
+    members are in the same order, so the file reads back the same (tested). An exception
+    set on ``rest`` is raised here, so the worker never waits for fields that will not
+    come."""
+    import io
+
+    def members():
+        yield from first.items()
+        yield from rest.result().items()
+
+    buf = io.BytesIO()
+    _savez(buf, members())
     return buf.getvalue()
 
 

@@ -9,7 +9,13 @@ from __future__ import annotations
 from .cli_options import add_executor_flags, executor_flags
 
 from .errors import InputError, check_int
-from .provenance import npz_bytes, provenance, validate_output, write_json, write_json_npz
+from .provenance import (
+    npz_bytes_streamed,
+    provenance,
+    validate_output,
+    write_json,
+    write_json_npz,
+)
 from .scene import Scene, read_scene, with_overrides
 
 # scene keys settable by flags: (flag, key, help)
@@ -176,7 +182,7 @@ def _outputs(out):
 
 
 def run(args) -> int:
-    from .isph.solve import particle_fields, result_record, solve
+    from .isph.solve import discretise, particle_fields, result_record, solve, static_fields
 
     scene = scene_from_args(args)
     out, npz = _outputs(args.out if args.out is not None else (scene.out or "result.json"))
@@ -186,18 +192,31 @@ def run(args) -> int:
 
         require_meshio("--vtu")
     check_memory(scene, args)
+    from concurrent.futures import Future, ThreadPoolExecutor
+
     from scipy.fft import set_workers
 
-    with set_workers(fft_workers(scene.n)):
-        sol = solve(scene)
-    fields = particle_fields(sol)
-    from concurrent.futures import ThreadPoolExecutor
-
-    # the NPZ is compressed in a worker thread while the record (centreline sampling, git
-    # provenance) is formed: zlib releases the GIL, so the two overlap on a second core
+    # A worker thread forms what does not need the solution while the solve runs on this
+    # one: the provenance (git, package versions) and the NPZ's first members (positions,
+    # kinds, lattice indices; zlib releases the GIL), then the rest of the NPZ while the
+    # record (centreline sampling) is formed. The same record and arrays as one after the
+    # other (tested).
     with ThreadPoolExecutor(1) as pool:
-        compressing = pool.submit(npz_bytes, fields)
-        rec = result_record(sol)
+        with set_workers(fft_workers(scene.n)):
+            discretisation = discretise(scene)
+            prov = pool.submit(provenance)
+            solved: Future = Future()
+            static = static_fields(discretisation[0])
+            compressing = pool.submit(npz_bytes_streamed, static, solved)
+            try:
+                sol = solve(scene, discretisation)
+            except BaseException as exc:
+                solved.set_exception(exc)  # the worker stops instead of waiting for fields
+                raise
+        del discretisation
+        fields = particle_fields(sol)
+        solved.set_result({k: v for k, v in fields.items() if k not in static})
+        rec = result_record(sol, prov.result())
         rec["fields_npz"] = npz.name
         if vtu is not None:
             rec["fields_vtu"] = vtu.name

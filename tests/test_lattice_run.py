@@ -5,10 +5,15 @@
   up to the sign of a zero), and ``boundary_columns`` the split's boundary block;
 * the sine transforms on two threads (``scipy.fft.set_workers``, as ``run`` does) give the
   steady solution bit for bit;
-* the NPZ compressed in memory (``npz_bytes``) reads back as the arrays.
+* the NPZ compressed in memory (``npz_bytes``) reads back as the arrays;
+* ``run`` (the provenance and the NPZ's first members formed in a worker thread during the
+  solve, ``npz_bytes_streamed``) writes the record and arrays of a solve done in one go, and a
+  failing solve does not leave the worker waiting.
 """
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
@@ -17,7 +22,15 @@ from scipy.fft import set_workers
 from isph_verify.isph.discretisation import boundary_columns, split_columns
 from isph_verify.isph.solve import discretise
 from isph_verify.isph.steady import SaddleOperator, solve_steady
-from isph_verify.provenance import npz_bytes, write_json_npz
+from isph_verify.cli import main
+from isph_verify.isph import solve as solve_mod
+from isph_verify.provenance import (
+    _json_bytes,
+    npz_bytes,
+    npz_bytes_streamed,
+    read_json,
+    write_json_npz,
+)
 from isph_verify.scene import Scene, with_overrides
 
 
@@ -86,6 +99,56 @@ def test_npz_compressed_in_memory_reads_back(tmp_path):
         for k, v in arrays.items():
             assert z[k].dtype == v.dtype and np.array_equal(z[k], v), k
     assert out.read_text().strip().startswith("{")
+
+
+def test_npz_streamed_is_the_npz_of_all_members(tmp_path):
+    from concurrent.futures import Future
+
+    rng = np.random.default_rng(1)
+    first = {"x": rng.standard_normal((50, 2)), "kind": np.arange(50) % 3}
+    rest = {"u": rng.standard_normal(50), "rho": np.full(50, 1.0)}
+    fut: Future = Future()
+    fut.set_result(rest)
+    _, npz = write_json_npz(tmp_path / "r.json", {}, {}, compressed=npz_bytes_streamed(first, fut))
+    with np.load(npz) as z:
+        assert z.files == ["x", "kind", "u", "rho"]
+        for k, v in {**first, **rest}.items():
+            assert z[k].dtype == v.dtype and np.array_equal(z[k], v), k
+    failed: Future = Future()
+    failed.set_exception(ValueError("no fields"))
+    with pytest.raises(ValueError, match="no fields"):
+        npz_bytes_streamed(first, failed)
+
+
+@pytest.mark.parametrize("keys", [["--n", "41"], ["--n", "20", "--mode", "march"]])
+def test_run_writes_the_record_and_arrays_of_one_solve(tmp_path, keys, capsys):
+    assert main(["run", *keys, "--out", str(tmp_path / "r.json")]) == 0
+    args = dict(zip(keys[::2], keys[1::2]))
+    scene = with_overrides(Scene(), n=int(args["--n"]), mode=args.get("--mode", "steady"))
+    sol = solve_mod.solve(scene)
+    ref = solve_mod.result_record(sol)
+    rec = read_json(tmp_path / "r.json")
+    assert rec.pop("fields_npz") == "r.npz"
+    ref = json.loads(_json_bytes(ref))  # as written: plain JSON types
+    for r in (rec, ref):  # wall times
+        r.pop("timings")
+        r["info"].get("stability", {}).pop("seconds", None)
+    assert rec == ref
+    fields = solve_mod.particle_fields(sol)
+    with np.load(tmp_path / "r.npz") as z:
+        assert z.files == list(fields)
+        for k, v in fields.items():
+            assert np.array_equal(z[k], v), k
+
+
+def test_run_with_a_failing_solve_raises_and_returns(tmp_path, monkeypatch):
+    def boom(scene, discretisation=None):
+        raise RuntimeError("solver failed")
+
+    monkeypatch.setattr(solve_mod, "solve", boom)
+    with pytest.raises(RuntimeError, match="solver failed"):
+        main(["run", "--n", "10", "--out", str(tmp_path / "r.json")])
+    assert not (tmp_path / "r.json").exists() and not (tmp_path / "r.npz").exists()
 
 
 @pytest.mark.parametrize("hr, eta_over_h", [(1.0, 0.1), (1.5, 0.0), (1.2, 0.1)])

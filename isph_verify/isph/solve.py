@@ -168,7 +168,9 @@ def bottom_wall_dpdy(sol: Solution, m: int = 101) -> dict:
     return {"x": xs, "dpdy": np.interp(xs, xw, gw), "x_particles": xw, "dpdy_particles": gw}
 
 
-def result_record(sol: Solution) -> dict:
+def result_record(sol: Solution, provenance_record: dict | None = None) -> dict:
+    """The ``isph-verify run`` JSON record of ``sol``; ``provenance_record``: ``provenance()``
+    if already formed (``run`` forms it in a worker thread during the solve)."""
     rec = {
         "scene": sol.scene.as_dict(),
         "solver": "isph",
@@ -196,17 +198,20 @@ def result_record(sol: Solution) -> dict:
             uw = np.vstack([u, sol.d.u_b[: sol.d.nW]])
             vals = sampling.sample(sol.d.ps, uw, px, scattered=not sol.d.on_lattice)
             rec["history"].append({"t": t, "y": px[:, 1], "u": vals[:, 0], "v": vals[:, 1]})
-    rec.update(provenance())
+    rec.update(provenance() if provenance_record is None else provenance_record)
     return rec
+
+
+def static_fields(d: Discretisation) -> dict:
+    """The NPZ arrays known before the solve, the first members of ``particle_fields``."""
+    return {"x": d.ps.x, "kind": d.ps.kind, "ij": d.ps.ij}
 
 
 def particle_fields(sol: Solution) -> dict:
     d = sol.d
     u = np.vstack([sol.u, d.u_b])
     return {
-        "x": d.ps.x,
-        "kind": d.ps.kind,
-        "ij": d.ps.ij,
+        **static_fields(d),
         "u": u[:, 0],
         "v": u[:, 1],
         "p": sol.p,
