@@ -110,3 +110,34 @@ def test_null_vector_by_multigrid_matches_the_lu(monkeypatch, operators):
     assert y_mg[s.gauge] == 1.0
     # y ~ 1 + O(1e-3): a relative residual 1e-13 of the gauged system pins it to ~1e-11
     assert np.abs(y_mg - y_lu).max() < 1e-9
+
+
+@pytest.mark.parametrize(
+    "keys, ordering",
+    [
+        ({"n": 20}, "COLAMD"),
+        ({"n": 20, "wall_method": 2}, "COLAMD"),
+        ({"n": 20, "h_over_dx": 1.2}, "MMD_ATA"),
+        ({"n": 16, "h_over_dx": 1.5, "wall_method": 2}, "MMD_ATA"),
+        ({"n": 16, "arrangement": "jittered", "jitter": 0.2, "seed": 1}, "MMD_ATA"),
+    ],
+)
+def test_direct_solve_ordering(keys, ordering):
+    """The direct steady solve keeps scipy's default ordering (COLAMD) on the 9-point
+    lattice stencils, the same bits; with MMD on K^T K for wider supports and disordered
+    sets it is the default-ordering solution up to rounding (measured <= 1.4e-13 of the
+    field at 35 x 35 - 40 x 40; 1e-12 allows for the conditioning of smaller sets)."""
+    import scipy.sparse.linalg as spla
+
+    d, system, _ = discretise(make_scene(**keys))
+    assert steady.direct_ordering(d) == ordering
+    y = steady.bordering(d, system)
+    S = steady.steady_system(d, system, y)
+    u_ref, p_ref = steady._unpack(d, S, spla.spsolve(S.K.tocsc(), S.rhs))
+    res = steady.solve_steady(d, system, "direct")
+    assert res.solver == "direct" and res.residual < 1e-13
+    if ordering == "COLAMD":
+        assert np.array_equal(res.u, u_ref) and np.array_equal(res.p, p_ref)
+    else:
+        for a, b in ((res.u, u_ref), (res.p, p_ref)):
+            assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()

@@ -465,6 +465,22 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
     return z[:m].reshape(2, nF).T, _gauge(op, z[m : m + nq]), float(res), its
 
 
+def direct_ordering(d: Discretisation) -> str:
+    """SuperLU's column ordering for the direct steady solve.
+
+    COLAMD (scipy's default) for the 9-point lattice stencils (h = dx: at most 9 pairs per
+    particle, self included), whose results stay the same bits; MMD on the pattern of
+    K^T K for wider supports (h > dx, the quintic kernel, disordered sets), where COLAMD's
+    factors fill in more.
+    Measured (one BLAS thread, loaded 2-core machine, fastest of 4): 25 x 25 at h = 1.2 dx
+    153 -> 68 ms, 35 x 35 at 1.2 dx 402 -> 137 ms (Method 1), 264 -> 211 ms (2), 232 ->
+    171 ms (4), at 1.5 dx 468 -> 147 ms; 40 x 40 at 1.2 dx 604 -> 350 ms, 35 x 35 jittered
+    (0.2 dx) 147 -> 129 ms. A different pivot order: the solutions move by rounding only
+    (max |dz| / max |z| 1.5e-14 - 1.4e-13 in those cases; residuals ~3e-15 either way).
+    """
+    return "COLAMD" if d.nnz <= 9 * d.n else "MMD_ATA"
+
+
 def solve_steady(
     d: Discretisation, ps_sys: PressureSystem, solver: str = "auto", rtol: float = 1e-10
 ) -> SteadyResult:
@@ -480,7 +496,7 @@ def solve_steady(
     if solver == "direct":
         S = steady_system(d, ps_sys, y)
         t1 = time.perf_counter()
-        z = spla.spsolve(S.K.tocsc(), S.rhs)
+        z = spla.spsolve(S.K.tocsc(), S.rhs, permc_spec=direct_ordering(d))
         u, p = _unpack(d, S, z)
         res = float(np.linalg.norm(S.K @ z - S.rhs) / np.linalg.norm(S.rhs))
         its, name = 0, "direct"
