@@ -175,6 +175,12 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
         apply = _grid_apply(EmbeddedDirichletInverse(lam_of, N, reach=reach).solve, N)
         return apply, _is_inverse(apply, d, check_tol)
     if needs_embedding(N):
+        from .coupled_preconditioner import fast_length, viscous_inverse_dst2
+
+        if fast_length(N):
+            # off the lattice with a slow DST-I but a fast DST-II (N = 400): the mean interior
+            # stencil by the DST-II, half the embedding's cost (coupled_preconditioner)
+            return _grid_apply(viscous_inverse_dst2(d), N), False
         # off the lattice: the inverse of the interior stencil of reach 1 with zero values from
         # the first layer outside (for a wider stencil the odd reflection is not exact
         # either; measured 33 instead of 31 coupled GMRES iterations at N = 100,
@@ -418,12 +424,30 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
 RESTART_OFF_LATTICE = 50
 
 
+def _spectral_schur(d: Discretisation, n_eq: int, shat: np.ndarray):
+    """Off the lattice, S_hat^-1 by the cosine transform of the lattice Schur symbol of the
+    mean stencils (``coupled_preconditioner.spectral_schur``) when the DCT-II of the
+    (N + 2)-point pressure grid is fast enough, else None (the diagonal S_hat)."""
+    from .coupled_preconditioner import SCHUR_SMOOTH, fast_length, spectral_schur
+
+    if not fast_length(d.ps.n_side + 2, SCHUR_SMOOTH):
+        return None
+    return spectral_schur(d, n_eq, shat)
+
+
 def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None, inverse=None):
     """GMRES on the whole saddle system, block lower-triangular preconditioner
     [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil.
     With ``y`` (off the lattice, ``bordering``): the bordered system, unknown sigma last and
     the row P_g = 0 (preconditioned by the identity). ``inverse``: the ``viscous_inverse(d)``
-    pair if already built."""
+    pair if already built.
+
+    S_hat is the diagonal 1 + |diag(dt L T)| on the lattice; off the lattice its fluid and
+    wall block is the cosine-transform inverse of the lattice Schur symbol of the mean
+    stencils (``coupled_preconditioner``; the diagonal where that grid's DCT-II is slow or
+    the PPE rows are not that grid). A deliberate change of the preconditioner off the
+    lattice: 74 -> 54 iterations at 400 x 400, jitter 0.2; results move within the
+    tolerance (regression rule)."""
     op = SaddleOperator(d, ps_sys)
     grid_inv, _ = viscous_inverse(d) if inverse is None else inverse
     Vinv = op.vinv(grid_inv)
@@ -441,12 +465,15 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         return np.concatenate([op.viscous(uv) - gp, rows, q[op.g : op.g + 1]])
 
     shat = _schur_diagonal(op)
+    s_inv = None if d.on_lattice else _spectral_schur(d, op.n_eq, shat)
+    if s_inv is None:
+        s_inv = lambda r: r / shat  # noqa: E731 (the lattice path: the same operations)
 
     def prec(r):
         uv = Vinv(r[:m])
         div = np.zeros(nq)
         div[: op.n_eq] = op.div(uv)
-        return np.concatenate([uv, (r[m : m + nq] - div) / shat, r[m + nq :]])
+        return np.concatenate([uv, s_inv(r[m : m + nq] - div), r[m + nq :]])
 
     b = np.concatenate(
         [op.b_mom, op.pressure_rows(np.zeros(nq), op.b_ppe) + op.b_rows, np.zeros(nb)]
