@@ -70,28 +70,33 @@ def mean_stencil(M: sp.csr_matrix, d) -> tuple[np.ndarray, np.ndarray]:
 
     Returns
     -------
-    (offsets (k, 2) int, weights (k,)) over the rows at least the stencil's reach from the
-    walls (a strided sample of at most ``MAX_ROWS`` of them).
+    (offsets (k, 2) int, weights (k,)) over a strided sample of at most ``MAX_ROWS`` fluid
+    rows at least the stencil's reach from the walls (only the sampled rows are read: the
+    whole matrix would cost 0.05 s a matrix at N = 400). Cached on ``d`` by name.
     """
     N = d.ps.n_side
     ij = d.ps.ij
-    M = sp.csr_matrix(M)
-    F = M[: d.nF]
-    counts = np.diff(F.indptr)
-    rows = np.repeat(np.arange(d.nF), counts)
-    off = ij[F.indices] - ij[rows]
-    reach = int(np.abs(off).max())
     fij = ij[: d.nF]
-    inner = np.nonzero(np.all((fij > reach) & (fij <= N - reach), axis=1))[0]
-    if inner.size == 0:
+    # a strided sample of the central half of the fluid grid, far from the walls for any
+    # stencil narrower than N / 4 (checked: rows nearer than the reach are dropped)
+    rows = np.nonzero(np.all((fij > N // 4) & (fij <= N - N // 4), axis=1))[0]
+    if rows.size == 0:
+        rows = np.arange(d.nF)
+    rows = rows[:: max(1, rows.size // MAX_ROWS)]
+    sub = M[rows]
+    counts = np.diff(sub.indptr)
+    o = ij[sub.indices] - ij[np.repeat(rows, counts)]
+    data = sub.data
+    reach = int(np.abs(o).max())
+    inside = np.all((fij[rows] > reach) & (fij[rows] <= N - reach), axis=1)
+    if not inside.all():
+        keep = np.repeat(inside, counts)
+        rows, o, data = rows[inside], o[keep], data[keep]
+    if rows.size == 0:
         raise ValueError("no interior rows: the grid is narrower than the stencil")
-    inner = inner[:: max(1, inner.size // MAX_ROWS)]
-    sub = F[inner]
-    r_of = np.repeat(inner, np.diff(sub.indptr))
-    o = ij[sub.indices] - ij[r_of]
     side = 2 * reach + 1
     code = (o[:, 0] + reach) * side + (o[:, 1] + reach)
-    w = np.bincount(code, weights=sub.data, minlength=side * side) / inner.size
+    w = np.bincount(code, weights=data, minlength=side * side) / rows.size
     k = np.nonzero(w)[0]
     return np.column_stack([k // side - reach, k % side - reach]), w[k]
 
@@ -99,13 +104,23 @@ def mean_stencil(M: sp.csr_matrix, d) -> tuple[np.ndarray, np.ndarray]:
 def _symbol(stencil, theta: np.ndarray, parity: str) -> np.ndarray:
     """sum_o w_o f_i(o_i theta_i) f_j(o_j theta_j) on the grid [j, i] (fluid particles are
     row-major, i fastest), f = cos or sin by ``parity`` ('cc', 'sc': odd in i, 'cs': odd in
-    j). Loops over the stencil's entries (<= 49), not over particles."""
-    out = np.zeros((theta.size, theta.size))
-    fi = np.sin if parity == "sc" else np.cos
-    fj = np.sin if parity == "cs" else np.cos
-    for (oi, oj), w in zip(*stencil):
-        out += w * fj(oj * theta)[:, None] * fi(oi * theta)[None, :]
-    return out
+    j): F_j^T W F_i with W the stencil's weights on its offset grid [o_j, o_i]."""
+    off, w = stencil
+    r = int(np.abs(off).max())
+    W = np.zeros((2 * r + 1, 2 * r + 1))
+    np.add.at(W, (off[:, 1] + r, off[:, 0] + r), w)
+    o = np.arange(-r, r + 1)[:, None] * theta[None, :]
+    Fi = np.sin(o) if parity == "sc" else np.cos(o)
+    Fj = np.sin(o) if parity == "cs" else np.cos(o)
+    return Fj.T @ W @ Fi
+
+
+def _cached_stencil(d, name: str):
+    """``mean_stencil`` of operator ``name`` of ``d``, computed once per discretisation."""
+    cache = d.__dict__.setdefault("_mean_stencils", {})
+    if name not in cache:
+        cache[name] = mean_stencil(getattr(d, name), d)
+    return cache[name]
 
 
 def viscous_inverse_dst2(d):
@@ -113,7 +128,7 @@ def viscous_inverse_dst2(d):
     interior stencil of V inverted by the 2-D DST-II (a preconditioner, not an inverse)."""
     N = d.ps.n_side
     theta = np.arange(1, N + 1) * np.pi / N
-    lam = _symbol(mean_stencil(d.V, d), theta, "cc")
+    lam = _symbol(_cached_stencil(d, "V"), theta, "cc")
 
     def solve(f):
         Z = dstn(f, type=2, axes=(-2, -1))
@@ -155,14 +170,16 @@ def spectral_schur(d, n_eq: int, shat: np.ndarray):
     if e.min() != 0 or e.max() != M - 1:
         return None
     flat = e[:, 1] * M + e[:, 0]  # grid [j, i], as the fluid ordering
-    if np.unique(flat).size != n_eq:
+    if np.bincount(flat, minlength=M * M).max() != 1:  # each grid point once
         return None
     theta = np.arange(M) * np.pi / M
-    v = _symbol(mean_stencil(d.V, d), theta, "cc")
-    lap = _symbol(mean_stencil(d.L, d), theta, "cc")
+    v = _symbol(_cached_stencil(d, "V"), theta, "cc")
+    lap = _symbol(_cached_stencil(d, "L"), theta, "cc")
     dg = -(
-        _symbol(mean_stencil(d.Dx, d), theta, "sc") * _symbol(mean_stencil(d.Gx, d), theta, "sc")
-        + _symbol(mean_stencil(d.Dy, d), theta, "cs") * _symbol(mean_stencil(d.Gy, d), theta, "cs")
+        _symbol(_cached_stencil(d, "Dx"), theta, "sc")
+        * _symbol(_cached_stencil(d, "Gx"), theta, "sc")
+        + _symbol(_cached_stencil(d, "Dy"), theta, "cs")
+        * _symbol(_cached_stencil(d, "Gy"), theta, "cs")
     )
     with np.errstate(divide="ignore", invalid="ignore"):
         s = dg / v + d.dt * (dg - lap)

@@ -422,6 +422,11 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
 # iteration); GMRES(30) stagnates more (86 iterations). A deliberate change of the Krylov
 # method: results move within the tolerance (regression rule).
 RESTART_OFF_LATTICE = 50
+# With the spectral S_hat (``coupled_preconditioner``) the iterations cluster better and a
+# shorter restart loses almost none: at 400 x 400, jitter 0.2, GMRES(20), (30), (40), (50)
+# took 57, 53, 54, 54 iterations; (30) orthogonalises against 40 % fewer basis vectors than
+# (50) (the Arnoldi step on 3 N^2 unknowns is as dear as a preconditioned product there)
+RESTART_SPECTRAL = 30
 
 
 def _spectral_schur(d: Discretisation, n_eq: int, shat: np.ndarray):
@@ -466,6 +471,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
 
     shat = _schur_diagonal(op)
     s_inv = None if d.on_lattice else _spectral_schur(d, op.n_eq, shat)
+    restart = RESTART_SPECTRAL if s_inv is not None else RESTART_OFF_LATTICE
     if s_inv is None:
         s_inv = lambda r: r / shat  # noqa: E731 (the lattice path: the same operations)
 
@@ -486,7 +492,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         spla.LinearOperator((n, n), matvec=prec, dtype=float),
         rtol,
         "coupled steady system",
-        restart=200 if d.on_lattice else RESTART_OFF_LATTICE,
+        restart=200 if d.on_lattice else restart,
     )
     res = np.linalg.norm(K(z) - b) / np.linalg.norm(b)
     return z[:m].reshape(2, nF).T, _gauge(op, z[m : m + nq]), float(res), its
