@@ -227,14 +227,16 @@ def test_amg_null_vector_is_the_same_bits_whatever_the_global_rng():
     """Above LU_MAX unknowns the PPE's left null vector comes from pyamg, whose set-up draws
     np.random.rand start vectors: seeded (resources.seeded_legacy_rng), two processes with
     different global RNG states get the same bits (unseeded they differed by 5e-9 - 3e-8),
-    and the caller's own stream of the global RNG is left where it was."""
+    and the caller's own stream of the global RNG is left where it was. (``ppe_null_vector``
+    of this set takes the cosine-transform preconditioner, which draws nothing: the multigrid,
+    its fallback, is called directly.)"""
     d, system, _ = discretise(make_scene(n=205, arrangement="jittered", jitter=0.2, seed=1))
     assert system.n_eq > inc.LU_MAX
     np.random.seed(1)
-    y1 = inc.ppe_null_vector(d, system)
+    y1 = inc.left_null_vector(system.A, system.gauge)
     np.random.seed(2)
     expected_next = np.random.rand()
     np.random.seed(2)
-    y2 = inc.ppe_null_vector(d, system)
+    y2 = inc.left_null_vector(system.A, system.gauge)
     assert np.random.rand() == expected_next
     assert np.array_equal(y1, y2)

@@ -138,16 +138,66 @@ def viscous_inverse_dst2(d):
     return solve
 
 
+def pressure_grid_solver(d, n_eq: int, inv_symbol: np.ndarray):
+    """r -> (the DCT-II multiplier ``inv_symbol``) r on the (N + 2) x (N + 2) grid of the
+    fluid and wall pressures, the first ``n_eq`` entries of r; None when those unknowns are
+    not that grid (Method 2, whose PPE rows are the fluid alone) or its DCT is slow
+    (``SCHUR_SMOOTH``).
+
+    The grid holds the walls: the wall rows are PPE rows whose dummies fold onto them (the
+    half-sample even reflection of DCT-II, as in ``lattice_solvers.TransformSolver``).
+    """
+    N, nF = d.ps.n_side, d.nF
+    M = N + 2
+    if n_eq != M * M or inv_symbol.shape != (M, M) or not fast_length(M, SCHUR_SMOOTH):
+        return None
+    e = d.ps.ij[:n_eq]
+    if e.min() != 0 or e.max() != M - 1:
+        return None
+    flat = e[:, 1] * M + e[:, 0]  # grid [j, i], as the fluid ordering
+    if np.bincount(flat, minlength=M * M).max() != 1:  # each grid point once
+        return None
+    # the fluid particles fill the grid's interior block in order (j slow, i fast): a block
+    # copy; the 4 N + 4 walls by index
+    fluid_block = bool(np.array_equal(flat[:nF].reshape(N, N), _interior(M)))
+    walls = flat[nF:]
+
+    def solve(r, out):
+        G = np.empty((M, M))
+        if fluid_block:
+            G[1:-1, 1:-1] = r[:nF].reshape(N, N)
+            G.ravel()[walls] = r[nF:n_eq]
+        else:
+            G.ravel()[flat] = r[:n_eq]
+        X = dctn(G, type=2, norm="ortho", overwrite_x=True)
+        X *= inv_symbol
+        X = idctn(X, type=2, norm="ortho", overwrite_x=True)
+        if fluid_block:
+            out[:nF] = X[1:-1, 1:-1].ravel()
+            out[nF:n_eq] = X.ravel()[walls]
+        else:
+            out[:n_eq] = X.ravel()[flat]
+        return out
+
+    return solve
+
+
+def pressure_angles(d) -> np.ndarray:
+    """DCT-II angles k pi / (N + 2), k = 0 .. N + 1, of the fluid and wall pressure grid."""
+    M = d.ps.n_side + 2
+    return np.arange(M) * np.pi / M
+
+
 def spectral_schur(d, n_eq: int, shat: np.ndarray):
     """S_hat^-1 of the coupled preconditioner: the lattice Schur symbol of the mean stencils
     by the DCT-II of the (N + 2) x (N + 2) grid of the fluid and wall pressures (the PPE rows
-    of Methods 1 and 3), ``shat`` (the diagonal S_hat) on any further rows.
+    of Methods 1 and 3, ``pressure_grid_solver``), ``shat`` (the diagonal S_hat) on any
+    further rows.
 
-    The grid holds the walls: the wall rows are PPE rows whose dummies fold onto them (the
-    half-sample even reflection of DCT-II). Measured and rejected: the DCT of the fluid block
-    alone with the diagonal on the wall rows, 62 instead of 60 iterations at 400 x 400 but
-    fields 1.7e-10 - 4.9e-10 from the direct solve at N = 60, 100 (2e-11 - 5e-11 with the
-    walls in the grid): the decoupled wall rows leave a residual that costs accuracy.
+    Measured and rejected: the DCT of the fluid block alone with the diagonal on the wall
+    rows, 62 instead of 60 iterations at 400 x 400 but fields 1.7e-10 - 4.9e-10 from the
+    direct solve at N = 60, 100 (2e-11 - 5e-11 with the walls in the grid): the decoupled
+    wall rows leave a residual that costs accuracy.
 
     Parameters
     ----------
@@ -162,17 +212,9 @@ def spectral_schur(d, n_eq: int, shat: np.ndarray):
     callable r -> S_hat^-1 r on (nz,) vectors, or None (the caller keeps the diagonal) when
     the rows are not that grid or the symbol is not positive.
     """
-    N, nF = d.ps.n_side, d.nF
-    M = N + 2
-    if n_eq != M * M:
+    if n_eq != (d.ps.n_side + 2) ** 2:
         return None
-    e = d.ps.ij[:n_eq]
-    if e.min() != 0 or e.max() != M - 1:
-        return None
-    flat = e[:, 1] * M + e[:, 0]  # grid [j, i], as the fluid ordering
-    if np.bincount(flat, minlength=M * M).max() != 1:  # each grid point once
-        return None
-    theta = np.arange(M) * np.pi / M
+    theta = pressure_angles(d)
     v = _symbol(_cached_stencil(d, "V"), theta, "cc")
     lap = _symbol(_cached_stencil(d, "L"), theta, "cc")
     dg = -(
@@ -186,32 +228,33 @@ def spectral_schur(d, n_eq: int, shat: np.ndarray):
     s[0, 0] = 1.0  # the constant (0 / 0): S annihilates it, the gauge row fixes it
     if not np.all(np.isfinite(s)) or s.min() <= 0.0:
         return None
-    inv_s = 1.0 / (SCHUR_SCALE * s)
+    grid = pressure_grid_solver(d, n_eq, 1.0 / (SCHUR_SCALE * s))
+    if grid is None:
+        return None
     inv_shat = 1.0 / shat
-    # the fluid particles fill the grid's interior block in order (j slow, i fast): a block
-    # copy; the 4 N + 4 walls by index
-    fluid_block = bool(np.array_equal(flat[:nF].reshape(N, N), _interior(M)))
-    walls = flat[nF:]
 
     def apply(r):
-        out = r * inv_shat
-        G = np.empty((M, M))
-        if fluid_block:
-            G[1:-1, 1:-1] = r[:nF].reshape(N, N)
-            G.ravel()[walls] = r[nF:n_eq]
-        else:
-            G.ravel()[flat] = r[:n_eq]
-        X = dctn(G, type=2, norm="ortho", overwrite_x=True)
-        X *= inv_s
-        X = idctn(X, type=2, norm="ortho", overwrite_x=True)
-        if fluid_block:
-            out[:nF] = X[1:-1, 1:-1].ravel()
-            out[nF:n_eq] = X.ravel()[walls]
-        else:
-            out[:n_eq] = X.ravel()[flat]
-        return out
+        return grid(r, r * inv_shat)
 
     return apply
+
+
+def ppe_transpose_preconditioner(d, n_eq: int):
+    """r -> an approximate solve with A^T, A = L T the pin-gauge PPE matrix of a disordered
+    set: the DCT-II inverse of the mean interior stencil of L (transposed: offsets negated)
+    on the fluid and wall pressure grid, the constant mode passed unchanged (the gauge row
+    fixes it). For ``incompatibility.left_null_vector``; None when the grid does not apply.
+    """
+    theta = pressure_angles(d)
+    off, w = _cached_stencil(d, "L")
+    lam = _symbol((-off, w), theta, "cc")
+    lam[0, 0] = 1.0  # L annihilates constants
+    if np.any(lam[1:, :] >= 0.0) or np.any(lam[0, 1:] >= 0.0):
+        return None  # not a negative definite Laplacian symbol off the constant
+    grid = pressure_grid_solver(d, n_eq, 1.0 / lam)
+    if grid is None:
+        return None
+    return lambda r: grid(r, np.empty(n_eq))
 
 
 def _interior(M: int) -> np.ndarray:

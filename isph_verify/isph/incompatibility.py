@@ -20,7 +20,9 @@ constant by P_g = 0 gives up no equation (the gauge row holds by compatibility).
 y is computed, not assumed: with A_g the matrix whose gauge row g is replaced by e_g^T
 (A_g = A + e_g (e_g - a_g)^T, a_g the row), A^T y = 0 with y_g = 1 is equivalent to
 A_g^T y = e_g - a_g, one transposed solve: a sparse LU of A_g up to ``LU_MAX`` unknowns,
-GMRES with algebraic multigrid beyond (tests check A^T y = 0).
+GMRES beyond, preconditioned by the cosine transform of the mean lattice stencil where it
+applies (``coupled_preconditioner``), else (or when that does not converge) by algebraic
+multigrid (tests check A^T y = 0).
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ def annihilates_constants(A: sp.spmatrix) -> bool:
     return bool(np.abs(A @ np.ones(A.shape[1])).max() <= SINGULAR_TOL * scale * 10)
 
 
-def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
+def left_null_vector(A: sp.spmatrix, gauge: int, transform=None) -> np.ndarray:
     """The left null vector y of the singular PPE matrix A (A^T y = 0), scaled to y_g = 1.
 
     Parameters
@@ -47,6 +49,10 @@ def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
         Singular with A 1 = 0 (one-dimensional null space).
     gauge : int
         A row whose replacement by e_g^T makes A regular (the gauge particle).
+    transform : callable, optional
+        Above ``LU_MAX`` unknowns: an approximate inverse of A^T by a fast transform
+        (``coupled_preconditioner.ppe_transpose_preconditioner``), tried before the
+        algebraic multigrid (which remains the fallback).
 
     Returns
     -------
@@ -61,7 +67,10 @@ def left_null_vector(A: sp.spmatrix, gauge: int) -> np.ndarray:
     rhs = -a_g
     rhs[gauge] += 1.0
     if m > LU_MAX:
-        y = _amg_solve(Ag.T.tocsr(), rhs, x0=np.ones(m))
+        At = Ag.T.tocsr()
+        y = None if transform is None else _transform_solve(At, rhs, np.ones(m), transform)
+        if y is None:
+            y = _amg_solve(At, rhs, x0=np.ones(m))
         return y / y[gauge]  # y_g = 1 holds to the solve's tolerance only: exactly here
     # COLAMD: measured 0.24 s against MMD_AT_PLUS_A's 2.7 s for this transposed matrix at
     # 100 x 100 (the replaced row makes A_g^T's pattern unsymmetric)
@@ -112,6 +121,39 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     return x
 
 
+# GMRES iterations allowed with the transform preconditioner before the multigrid takes over
+# (measured 35 at 400 x 400, jitter 0.2)
+TRANSFORM_MAXITER = 200
+
+
+def _transform_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray, transform):
+    """A x = b by GMRES preconditioned with ``transform`` to ``AMG_RTOL`` on the true
+    residual, or None when it does not get there within ``TRANSFORM_MAXITER`` iterations.
+
+    On a disordered set the lattice Laplacian of the mean stencil is spectrally close to the
+    PPE matrix (the jitter perturbs each row, not the operator's scale), so the transform
+    inverse is a preconditioner like the multigrid, without its set-up: measured at
+    400 x 400, jitter 0.2, 35 iterations and 0.5 s CPU against the multigrid's 27 iterations
+    and 1.5 s (0.45 s of set-up), y within 9e-9 of the multigrid's (the two differ by 3e-9
+    between pyamg settings at the same tolerance)."""
+    from ..resources import one_blas_thread
+
+    m = A.shape[0]
+    with one_blas_thread():
+        x, _ = spla.gmres(
+            A,
+            b,
+            x0=x0,
+            M=spla.LinearOperator((m, m), matvec=transform, dtype=float),
+            rtol=AMG_RTOL,
+            atol=0.0,
+            restart=100,
+            maxiter=TRANSFORM_MAXITER // 100,
+        )
+    rel = float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
+    return x if rel <= AMG_RTOL else None
+
+
 def ppe_null_vector(d, ps_sys):
     """The left null vector of the steady PPE matrix L T_s of a disordered set, or None.
 
@@ -135,7 +177,14 @@ def ppe_null_vector(d, ps_sys):
     if coupled:
         return None
     A = (d.L[: ps_sys.n_eq] @ T).tocsr()
-    return left_null_vector(A, ps_sys.gauge) if annihilates_constants(A) else None
+    if not annihilates_constants(A):
+        return None
+    transform = None
+    if A.shape[0] > LU_MAX:
+        from .coupled_preconditioner import ppe_transpose_preconditioner
+
+        transform = ppe_transpose_preconditioner(d, ps_sys.n_eq)
+    return left_null_vector(A, ps_sys.gauge, transform)
 
 
 def project(b: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, float]:

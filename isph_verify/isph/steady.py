@@ -433,10 +433,8 @@ def _spectral_schur(d: Discretisation, n_eq: int, shat: np.ndarray):
     """Off the lattice, S_hat^-1 by the cosine transform of the lattice Schur symbol of the
     mean stencils (``coupled_preconditioner.spectral_schur``) when the DCT-II of the
     (N + 2)-point pressure grid is fast enough, else None (the diagonal S_hat)."""
-    from .coupled_preconditioner import SCHUR_SMOOTH, fast_length, spectral_schur
+    from .coupled_preconditioner import spectral_schur
 
-    if not fast_length(d.ps.n_side + 2, SCHUR_SMOOTH):
-        return None
     return spectral_schur(d, n_eq, shat)
 
 
