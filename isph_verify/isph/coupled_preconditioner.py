@@ -29,7 +29,19 @@ stencil does not: it is a random draw of the jitter).
   Silvester & Wathen, *Finite Elements and Fast Iterative Solvers* (2nd ed., OUP 2014),
   ch. 9, with the scale ``SCHUR_SCALE``. Other rows (Method 2's coupling rows) keep the
   diagonal S_hat. Measured at 400 x 400, jitter 0.2 (with the DST-II V_hat): 54 iterations
-  against 73 with the diagonal.
+  against 73 with the diagonal (53 with GMRES(30), ``steady.RESTART_SPECTRAL``).
+* ``ppe_transpose_preconditioner``: the DCT-II inverse of the mean PPE stencil, for the left
+  null vector of the PPE (``incompatibility``), in place of the algebraic multigrid.
+
+Measured against the previous preconditioner (embedded DST-I V_hat of the centre row,
+diagonal S_hat, GMRES(50)), jitter 0.2 unless said, coupled GMRES iterations (previous):
+N = 50: 54 (66), 60: 52 (67), 80: 48 (73), 100: 53-55 (71-73), 120: 45 (70), 400: 53 (74);
+N = 60 jitter 0.1: 47 (53), 0.4: 80 (110), 0.5: 115 (187); relaxed 50 (53); Method 3 52 (67);
+h = 1.2 dx 49 (57), 1.5 dx 47 (53); corrected operators 51 (56); Method 2 (diagonal S_hat,
+only V_hat changes) 78 (72). The fields stay within the regression rule of the direct solve,
+but GMRES stops on the preconditioned residual, whose weights the new S_hat changes: the
+largest difference measured was 4.3e-10 (N = 60, jitter 0.5; 4.2e-10 at N = 100, jitter
+0.4), against 1.2e-10 before; 2e-11 - 1e-10 at jitter <= 0.3.
 """
 
 from __future__ import annotations
