@@ -386,3 +386,21 @@ def test_unknown_section_is_refused_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--sections: unknown section 'nope'" in err and "valid: operators" in err
     assert not (tmp_path / "r").exists()
+
+
+def test_sections_built_in_worker_processes_are_the_same(built):
+    """``build_sections`` with 2 worker processes gives the sections (figures included, bit
+    for bit) and checks, in order, of the in-process build."""
+    from isph_verify.report import profiles
+    from isph_verify.report.build import build_sections
+    from isph_verify.report.pipeline import run_jobs
+    from isph_verify.report.sections import SECTIONS
+
+    _, res, _ = built
+    results = run_jobs(profile_jobs("test"), res["results"], quiet=True, canary=False)
+    results.settings, results.profile = profiles.settings("test"), "test"
+    serial = build_sections(list(SECTIONS), results, 1)
+    parallel = build_sections(list(SECTIONS), results, 2)
+    assert len(serial[0]) >= 5 and len(serial[1]) >= 10  # a real report, not an empty one
+    assert [s.id for s in parallel[0]] == [s.id for s in serial[0]]
+    assert parallel == serial

@@ -30,6 +30,38 @@ def _section(build, results, checks):
         ) from None
 
 
+def _build_one(sid: str, results) -> tuple:
+    """Section ``sid`` and the checks it made; ``(None, [])`` when it is optional and not
+    wanted (``wanted(results)``: e.g. the external files' section)."""
+    m = section_module(sid)
+    if hasattr(m, "wanted") and not m.wanted(results):
+        return None, []
+    checks: list = []
+    return _section(m.build, results, checks), checks
+
+
+def build_sections(chosen, results, workers: int = 1) -> tuple[list, list]:
+    """The sections ``chosen`` (ids, in order) and their checks, in that order.
+
+    With ``workers`` > 1 they are built in that many fresh processes (spawn, as the study
+    engine's workers): a section reads only the result files and makes its own figures, so
+    they are independent, and drawing the figures is the report's serial tail after a
+    parallel study (about 25 s of the full profile). The sections and checks are the same
+    either way (tested)."""
+    if workers < 2 or len(chosen) < 2:
+        parts = [_build_one(sid, results) for sid in chosen]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(workers, len(chosen)), mp_context=ctx) as pool:
+            futures = [pool.submit(_build_one, sid, results) for sid in chosen]
+            parts = [f.result() for f in futures]
+    body = [sec for sec, _ in parts if sec is not None]
+    return body, [c for _, cs in parts for c in cs]
+
+
 def external_job(files) -> Job:
     """The job of ``--external FILE...``, every file validated first (InputError, one line):
     it exists, its format is known, its particles read (columns, finite values, inside the
@@ -108,17 +140,11 @@ def build_report(
     results.settings = profiles.settings(profile)
     results.profile = profile
     pipeline_s = time.perf_counter() - t0
-    checks = []
     chosen = list(SECTIONS) if sections is None else check_sections(sections)
     if external and "external" not in chosen:
         chosen.append("external")
-    mods = [section_module(sid) for sid in chosen]
-    # a section may be optional (``wanted(results)``: e.g. the external files' section)
-    body = [
-        _section(m.build, results, checks)
-        for m in mods
-        if not hasattr(m, "wanted") or m.wanted(results)
-    ]
+    workers = jobs or dask_local or 1  # (a remote cluster's size is not ours to use here)
+    body, checks = build_sections(chosen, results, workers)
     meta = {
         "profile": profile,
         "provenance": provenance(),

@@ -174,6 +174,7 @@ def advise(
     max_memory_gb: float | None = None,
     scene: str = "cavity",
     lid_profile: str = "uniform",
+    available_gb: float | None = None,
 ) -> dict:
     """The advice for ``target`` (module docstring).
 
@@ -186,6 +187,9 @@ def advise(
     max_memory_gb : memory limit, GB (None: this machine's available memory).
     scene : the scene the advice is for (its families only: "cavity", "channel", ...).
     lid_profile : the cavity's lid ("uniform" or "regularised"; ignored by other scenes).
+    available_gb : the machine's memory, GB (None: what this process may allocate now,
+        ``resources.available_memory_gb``; the report passes the physical memory, which does
+        not change from run to run, so the same trade record gives the same advice).
 
     Returns
     -------
@@ -222,7 +226,7 @@ def advise(
         raise InputError(
             f"--metric: no law for {name!r} in the trade record; valid: {', '.join(have)[:200]}"
         )
-    avail = available_memory_gb()
+    avail = available_memory_gb() if available_gb is None else float(available_gb)
     mem = (
         min(max_memory_gb, avail)
         if max_memory_gb is not None and avail is not None

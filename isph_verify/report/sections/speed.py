@@ -351,14 +351,17 @@ def _lids(sec, rec):
 
 def _advice(sec, rec, checks):
     from ...studies.advise import advise
+    from ...studies.executors import physical_memory_gb
     from ...studies.trade import null_to_nan
 
     src, rec = rec, {**rec, "laws": null_to_nan(rec["laws"])}
+    # the physical memory, not the momentarily available one: the same results, the same table
+    memory = physical_memory_gb()
     table = []
     for metric in ("centreline_u", "field_u@0.1"):
         for t in TARGETS:
             try:
-                a = advise(rec, t, metric)
+                a = advise(rec, t, metric, available_gb=memory)
             except Exception as exc:  # noqa: BLE001 - shown, not hidden
                 table.append([metric, f"{t:g}", f"no advice: {str(exc)[:80]}", "", "", "", "", ""])
                 continue
@@ -392,7 +395,9 @@ def _advice(sec, rec, checks):
     sec.add(
         b.table(
             "`isph-verify advise --target-error E`: the cheapest configuration "
-            "that meets the target (time from the fitted law where not measured)",
+            "that meets the target (time from the fitted law where not measured; memory "
+            + ("unlimited" if memory is None else f"at most this machine's {memory:.3g} GB")
+            + ")",
             [
                 "metric",
                 "target",
