@@ -155,6 +155,10 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
     Off the lattice (a disordered set) the interior stencil of reach 1 with the odd reflection
     is a preconditioner. Returns (apply, exact).
     """
+    if d.ps.period is not None:  # the channel: Fourier along x, banded along y
+        from .periodic_inverse import periodic_viscous_inverse
+
+        return periodic_viscous_inverse(d, check_tol)
     N = d.ps.n_side
     ij = d.ps.ij[: d.nF]
     c = (N // 2) * N + N // 2  # a central fluid particle: its row is the interior stencil
@@ -473,8 +477,10 @@ def solve_steady(
     system). ``auto`` takes LU up to 40 x 40 fluid particles and GMRES beyond."""
     if solver == "auto":
         solver = "direct" if d.ps.n_side <= 40 else "krylov"
-    if d.ps.period is not None:  # the sine-transform preconditioners assume walls all round
-        solver = "direct"
+    if d.ps.period is not None:  # transforms: walls all round or the channel (periodic x)
+        from .periodic_inverse import supports
+
+        solver = solver if supports(d) else "direct"
     t0 = time.perf_counter()
     y = bordering(d, ps_sys)
     if solver == "direct":
@@ -489,7 +495,10 @@ def solve_steady(
         with one_blas_thread():
             # built once, used by either path
             inverse = viscous_inverse(d) if d.ps.n_side >= 5 else None
-            if inverse is not None and inverse[1]:
+            # the channel (periodic x) takes the coupled path even with the exact inverse: its
+            # Schur right-hand side is rounding (divergence-free forcing, p = 0 on the
+            # lattice), so a relative tolerance on it cannot be met (periodic_inverse.py)
+            if inverse is not None and inverse[1] and d.ps.period is None:
                 u, p, res, its = solve_schur(d, ps_sys, rtol, inverse)
                 name = "krylov-schur"
             else:
