@@ -344,3 +344,10 @@ cli_case(
     target_s=60.0,
     limit=_steady_limit,
 )
+
+# --- the periodic channel (issue 18): the largest single cases of the trade and disorder studies
+cli_case(
+    "run_channel_140_h1.2",
+    ["run", "--scene", "channel", "--n", "140", "--h-over-dx", "1.2", "--out", "{out}"],
+    "run --scene channel --n 140 steady, h = 1.2 dx (periodic x: Fourier-x / banded-y inverse)",
+)

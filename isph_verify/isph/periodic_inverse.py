@@ -103,9 +103,7 @@ class PeriodicChannelInverse:
         k, b, j = np.meshgrid(np.arange(nk), np.arange(2 * r + 1), np.arange(N), indexing="ij")
         jj = j + b - r
         ok = (jj >= 0) & (jj < N)
-        A = sp.csc_matrix(
-            (bands[ok], ((k * N + j)[ok], (k * N + jj)[ok])), shape=(nk * N, nk * N)
-        )
+        A = sp.csc_matrix((bands[ok], ((k * N + j)[ok], (k * N + jj)[ok])), shape=(nk * N, nk * N))
         # natural order: the band is kept (no fill outside it); V is diagonally dominant, so
         # the diagonal pivots are taken
         self._lu = splu(A, permc_spec="NATURAL")
