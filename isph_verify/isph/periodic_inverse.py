@@ -126,6 +126,8 @@ def periodic_viscous_inverse(d, check_tol: float = 1e-10):
     ``exact`` from the self-check (on the lattice only)."""
     from .steady import _is_inverse
 
+    if not supports(d):
+        raise ValueError("periodic_viscous_inverse: the channel only (periodic x, walls in y)")
     inv = PeriodicChannelInverse(d)
     N, M = inv.N, inv.M
 
