@@ -137,7 +137,7 @@ def periodic_viscous_inverse(d, check_tol: float = 1e-10):
         out = inv.solve(R)
         return (np.moveaxis(out, 0, -1) if r.ndim == 2 else out).reshape(shape)
 
-    apply.stacked = lambda z: inv.solve(z.reshape(-1, N, M)).ravel()
+    apply.stacked = lambda z: inv.solve(z.reshape(-1, N, M)).ravel()  # type: ignore[attr-defined]
     if not d.on_lattice:
         return apply, False
     return apply, _is_inverse(apply, d, check_tol)
