@@ -18,6 +18,7 @@ from isph_verify.studies.cases import get_producer
         {"n": 45, "h_over_dx": 1.2},
         {"n": 45, "arrangement": "jittered", "jitter": 0.2},
         {"scene": "channel", "n": 45},
+        {"scene": "channel", "n": 45, "h_over_dx": 1.2, "solver": "direct"},
         {"scene": "hydrostatic", "n": 45},
     ],
 )

@@ -19,8 +19,8 @@ BUILD_S_PER_PAIR = 0.55e-6
 STEADY_S_PER_FLUID = 1.0e-5
 STEP_S_PER_PAIR = 1.2e-8  # one march step: 8 sparse products + one LU solve, per pair
 # Sparse LU of the steady saddle system (``steady.solve_steady`` "direct": --solver direct,
-# N <= 40, periodic scenes): its fill grows faster than the unknowns. Power laws through the
-# measured periodic channel, SuperLU with MMD on K^T K (``steady``): N = 140, h = 1.2 dx
+# N <= 40): its fill grows faster than the unknowns. Power laws through the measured
+# periodic channel's LU, SuperLU with MMD on K^T K (``steady``): N = 140, h = 1.2 dx
 # (58,800 unknowns, 21-point stencil) 25 s and 1.4 GB above the interpreter; N = 100 and
 # 140 at h = dx and 1.2 dx give the exponents (time 1.6 in the unknowns, memory 1.36; both
 # about linear in the stencil). An estimate for scheduling and the up-front memory refusal.
@@ -94,10 +94,10 @@ def estimate(scene: Scene) -> dict:
 def steady_path(scene: Scene, periodic: bool) -> str:
     """``"direct"`` or ``"krylov"``: the path ``steady.solve_steady`` takes for the scene
     (sparse LU for ``solver = "direct"``, for ``auto`` up to 40 particles per side, and for
-    periodic sets, whose transforms the Krylov preconditioners do not have)."""
-    if scene.solver == "direct" or (scene.solver == "auto" and scene.n <= 40) or periodic:
+    periodic sets other than the channel, whose FFT-x inverse ``periodic_inverse`` is)."""
+    if scene.solver == "direct" or (scene.solver == "auto" and scene.n <= 40):
         return "direct"
-    return "krylov"
+    return "direct" if periodic and scene.scene != "channel" else "krylov"
 
 
 def direct_seconds(unknowns: int, stencil: int) -> float:
