@@ -225,3 +225,29 @@ def test_channel_error_grows_along_the_growing_h_path():
     path, not seeds)."""
     o = _curve("channel", "lattice", "corrected", "growing", sizes=(10, 14, 20), seeds=(0,))
     assert -1.6 <= o["field_u"] <= -1.2, o
+
+
+def test_exactly_zero_error_has_no_order_and_is_recorded():
+    """The channel's v on the lattice is exactly 0 on the Krylov path (N > 40): its order is
+    None (no order to fit), the record is storable, and u still has a finite order."""
+    from isph_verify.studies.disorder import convergence
+    from isph_verify.studies.store import to_jsonable
+
+    rec = convergence(
+        {
+            "scene": "channel",
+            "arrangement": "lattice",
+            "operators": "sph",
+            "sizes": [41, 46],
+            "h_mode": "fixed",
+            "h_over_dx": 1.2,
+            "seeds": [0],
+            "wall_method": 1,
+        }
+    )
+    assert [r["field_v"] for r in rec["rows"]] == [0.0, 0.0]
+    assert rec["orders"]["field_v"] is None
+    # u's error is positive at both sizes, so it has an order (on the lattice it levels off at
+    # the lambda_V bias of the physical profile: README, "Disordered particles")
+    assert rec["orders"]["field_u"] is not None and np.isfinite(rec["orders"]["field_u"])
+    to_jsonable(rec)  # raises on NaN

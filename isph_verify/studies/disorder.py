@@ -96,6 +96,17 @@ def fitted_order(dx, err) -> float:
     return float(np.polyfit(np.log(dx), np.log(err), 1)[0])
 
 
+def _order(rows: list, metric: str) -> float | None:
+    """The fitted order of ``metric`` over the rows; None when an error is exactly zero (the
+    channel's v on the lattice, where the Krylov path gives v = 0 by symmetry: there is no
+    order to fit). Any other non-positive or non-finite error gives NaN, which the engine
+    refuses to record."""
+    err = [r[metric] for r in rows]
+    if all(np.isfinite(err)) and min(err) == 0.0:
+        return None
+    return fitted_order([r["dx"] for r in rows], err)
+
+
 def _arrangement(label: str) -> tuple[str, float]:
     """``"lattice"``, ``"jittered:J"`` or ``"relaxed:J"`` -> (arrangement, jitter)."""
     name, _, j = str(label).partition(":")
@@ -220,7 +231,7 @@ def convergence(params: dict) -> dict:
         if lam is not None:  # lambda_V of [16] on the lattice at this h/dx (the channel)
             row["laplacian_factor"] = float(lam)
         rows.append(row)
-    orders = {m: fitted_order([r["dx"] for r in rows], [r[m] for r in rows]) for m in metrics}
+    orders = {m: _order(rows, m) for m in metrics}
     out = {
         "study": "disorder-convergence",
         "arrangement": params["arrangement"],
