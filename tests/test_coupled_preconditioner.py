@@ -72,7 +72,7 @@ def test_spectral_preconditioner_cuts_iterations_within_the_regression_rule(n, m
     assert res < 1e-10
     assert np.abs(u - ref.u).max() <= 1e-9 * np.abs(ref.u).max()
     assert np.abs(p - ref.p).max() <= 1e-9 * np.abs(ref.p).max()
-    monkeypatch.setattr(steady, "_spectral_schur", lambda d, n_eq, shat: None)
+    monkeypatch.setattr(cp, "spectral_schur", lambda d, n_eq, shat: None)
     _, _, _, its_diag = steady.solve_coupled(d, s, 1e-10, y)
     assert its < 0.85 * its_diag
 

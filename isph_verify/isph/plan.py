@@ -91,6 +91,16 @@ def estimate(scene: Scene) -> dict:
     return est
 
 
+def scenes_cost(scenes) -> dict:
+    """Summed time (build + solve) and largest memory of the scenes' estimates: the cost of
+    a study producer that solves them one after another."""
+    t, m = 0.0, 0.0
+    for e in map(estimate, scenes):
+        t += e["build_s"] + e["solve_s"]
+        m = max(m, e["memory_gb"])
+    return {"time_s": t, "memory_gb": m}
+
+
 def steady_path(scene: Scene, periodic: bool) -> str:
     """``"direct"`` or ``"krylov"``: the path ``steady.solve_steady`` takes for the scene
     (sparse LU for ``solver = "direct"``, for ``auto`` up to 40 particles per side, and for

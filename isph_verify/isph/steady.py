@@ -433,15 +433,6 @@ RESTART_OFF_LATTICE = 50
 RESTART_SPECTRAL = 30
 
 
-def _spectral_schur(d: Discretisation, n_eq: int, shat: np.ndarray):
-    """Off the lattice, S_hat^-1 by the cosine transform of the lattice Schur symbol of the
-    mean stencils (``coupled_preconditioner.spectral_schur``) when the DCT-II of the
-    (N + 2)-point pressure grid is fast enough, else None (the diagonal S_hat)."""
-    from .coupled_preconditioner import spectral_schur
-
-    return spectral_schur(d, n_eq, shat)
-
-
 def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None, inverse=None):
     """GMRES on the whole saddle system, block lower-triangular preconditioner
     [[V_hat, 0], [C, S_hat]] with V_hat^-1 the sine-transform inverse of the interior stencil.
@@ -472,8 +463,12 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         return np.concatenate([op.viscous(uv) - gp, rows, q[op.g : op.g + 1]])
 
     shat = _schur_diagonal(op)
-    s_inv = None if d.on_lattice else _spectral_schur(d, op.n_eq, shat)
-    restart = RESTART_SPECTRAL if s_inv is not None else RESTART_OFF_LATTICE
+    s_inv, restart = None, 200
+    if not d.on_lattice:
+        from .coupled_preconditioner import spectral_schur
+
+        s_inv = spectral_schur(d, op.n_eq, shat)  # None: the diagonal S_hat
+        restart = RESTART_OFF_LATTICE if s_inv is None else RESTART_SPECTRAL
     if s_inv is None:
         s_inv = lambda r: r / shat  # noqa: E731 (the lattice path: the same operations)
 
@@ -494,7 +489,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         spla.LinearOperator((n, n), matvec=prec, dtype=float),
         rtol,
         "coupled steady system",
-        restart=200 if d.on_lattice else restart,
+        restart=restart,
     )
     res = np.linalg.norm(K(z) - b) / np.linalg.norm(b)
     return z[:m].reshape(2, nF).T, _gauge(op, z[m : m + nq]), float(res), its

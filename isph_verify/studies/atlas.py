@@ -520,7 +520,6 @@ def estimate_point(params: dict) -> dict:
     if params.get("group") == "limit":
         return {"time_s": _limit_seconds(params), "memory_gb": 0.0}
     cost = {
-        "limit": 0.2,
         "observed": 1.0,
         "courant": 0.3,
         "n": 0.1 + 2e-5 * n * n,

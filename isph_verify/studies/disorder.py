@@ -107,6 +107,38 @@ def _order(rows: list, metric: str) -> float | None:
     return fitted_order([r["dx"] for r in rows], err)
 
 
+def _levels(params: dict, name: str, jitter: float) -> tuple[list, list, list]:
+    """(sizes, seeds, h/dx per size) of a convergence case: one seed on the lattice."""
+    sizes = [int(n) for n in params["sizes"]]
+    seeds = [int(s) for s in params.get("seeds", [0])] if jitter > 0 else [0]
+    hs = h_over_dx_schedule(
+        sizes,
+        params.get("h_over_dx", 1.2),
+        params.get("h_mode", "fixed"),
+        params.get("alpha", 0.5),
+        name,
+    )
+    return sizes, seeds, hs
+
+
+COST_OPERATORS = ("sph", "corrected")
+
+
+def _cost_scene(params: dict, operators: str):
+    """The steady jittered cavity whose costs ``cost`` measures for one operator set."""
+    from ..scene import make_scene
+
+    return make_scene(
+        n=int(params["n"]),
+        h_over_dx=float(params.get("h_over_dx", 1.2)),
+        arrangement="jittered",
+        jitter=float(params["jitter"]),
+        seed=int(params.get("seed", 0)),
+        operators=operators,
+        mode="steady",
+    )
+
+
 def _arrangement(label: str) -> tuple[str, float]:
     """``"lattice"``, ``"jittered:J"`` or ``"relaxed:J"`` -> (arrangement, jitter)."""
     name, _, j = str(label).partition(":")
@@ -177,20 +209,12 @@ def convergence(params: dict) -> dict:
 
     name = check_choice("scene", params.get("scene", "cavity"), SCENES)
     arrangement, jitter = _arrangement(params["arrangement"])
-    sizes = [int(n) for n in params["sizes"]]
-    seeds = [int(s) for s in params.get("seeds", [0])] if jitter > 0 else [0]
+    sizes, seeds, hs = _levels(params, name, jitter)
     radius = float(params.get("radius", 0.1))
     cavity_names = [f"field_u@{radius:g}", f"field_v@{radius:g}"]
     metrics = METRICS[name]
     extra = {"taylor-green": ("decay_rate_signed",), "channel": ("field_u_scaled",)}
     keys = metrics + extra.get(name, ())
-    hs = h_over_dx_schedule(
-        sizes,
-        params.get("h_over_dx", 1.2),
-        params.get("h_mode", "fixed"),
-        params.get("alpha", 0.5),
-        name,
-    )
     ref = None
     rows = []
     for n, hdx in zip(sizes, hs):
@@ -332,19 +356,10 @@ def cost(params: dict) -> dict:
     from ..isph.solve import solve
     from ..isph.stability import StepOperator, max_stable_courant
     from ..isph.walls import system_for
-    from ..scene import make_scene
 
     rows = []
-    for ops in ("sph", "corrected"):
-        scene = make_scene(
-            n=int(params["n"]),
-            h_over_dx=float(params.get("h_over_dx", 1.2)),
-            arrangement="jittered",
-            jitter=float(params["jitter"]),
-            seed=int(params.get("seed", 0)),
-            operators=ops,
-            mode="steady",
-        )
+    for ops in COST_OPERATORS:
+        scene = _cost_scene(params, ops)
         tracemalloc.start()
         t0 = time.perf_counter()
         d = build(scene)
@@ -380,36 +395,17 @@ def cost(params: dict) -> dict:
     }
 
 
-def _scene_costs(scenes) -> dict:
-    """Summed plan time and largest plan memory (``isph.plan.estimate``) of the scenes."""
-    from ..isph.plan import estimate
-
-    t, m = 0.0, 0.0
-    for scene in scenes:
-        e = estimate(scene)
-        t += e["build_s"] + e["solve_s"]
-        m = max(m, e["memory_gb"])
-    return {"time_s": t, "memory_gb": m}
-
-
 def _convergence_estimate(params: dict) -> dict:
+    from ..isph.plan import scenes_cost
+
     name = params.get("scene", "cavity")
     arrangement, jitter = _arrangement(params["arrangement"])
-    sizes = [int(n) for n in params["sizes"]]
-    seeds = params.get("seeds", [0]) if jitter > 0 else [0]
-    hs = h_over_dx_schedule(
-        sizes,
-        params.get("h_over_dx", 1.2),
-        params.get("h_mode", "fixed"),
-        params.get("alpha", 0.5),
-        name,
-    )
-    scenes = [
-        _case_scene(name, params, n, hdx, arrangement, jitter, int(seed))
+    sizes, seeds, hs = _levels(params, name, jitter)
+    return scenes_cost(
+        _case_scene(name, params, n, hdx, arrangement, jitter, seed)
         for n, hdx in zip(sizes, hs)
         for seed in seeds
-    ]
-    return _scene_costs(scenes)
+    )
 
 
 # The stable-window search of the march's C on a disordered set (``stability``
@@ -419,23 +415,10 @@ WINDOW_SEARCH_S_AT_100 = 100.0
 
 
 def _cost_estimate(params: dict) -> dict:
-    from ..scene import make_scene
+    from ..isph.plan import scenes_cost
 
-    n = int(params["n"])
-    scenes = [
-        make_scene(
-            n=n,
-            h_over_dx=float(params.get("h_over_dx", 1.2)),
-            arrangement="jittered",
-            jitter=float(params["jitter"]),
-            seed=int(params.get("seed", 0)),
-            operators=ops,
-            mode="steady",
-        )
-        for ops in ("sph", "corrected")
-    ]
-    e = _scene_costs(scenes)
-    e["time_s"] += 2 * WINDOW_SEARCH_S_AT_100 * (n / 100) ** 3
+    e = scenes_cost(_cost_scene(params, ops) for ops in COST_OPERATORS)
+    e["time_s"] += len(COST_OPERATORS) * WINDOW_SEARCH_S_AT_100 * (int(params["n"]) / 100) ** 3
     return e
 
 

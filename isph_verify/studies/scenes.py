@@ -72,13 +72,8 @@ def regularised_lid(params: dict) -> dict:
     }
 
 
-def _plan_seconds(scenes) -> float:
-    from ..isph.plan import estimate
-
-    return sum(e["build_s"] + e["solve_s"] for e in map(estimate, scenes))
-
-
 def _scene_errors_estimate(params: dict) -> dict:
+    from ..isph.plan import scenes_cost
     from ..scene import make_scene
 
     base = dict(params.get("keys", {}))
@@ -87,10 +82,11 @@ def _scene_errors_estimate(params: dict) -> dict:
         for var in params["variants"]
         for n in params["sizes"]
     ]
-    return {"time_s": _plan_seconds(scenes), "memory_gb": 0.3}
+    return {"time_s": scenes_cost(scenes)["time_s"], "memory_gb": 0.3}
 
 
 def _regularised_lid_estimate(params: dict) -> dict:
+    from ..isph.plan import scenes_cost
     from ..scene import make_scene
 
     scenes = [
@@ -100,7 +96,7 @@ def _regularised_lid_estimate(params: dict) -> dict:
         for n in params["sizes"]
     ]
     fem = 1e-4 * int(params.get("reference_n") or 0) ** 2  # the FEM reference (lightning: 0)
-    return {"time_s": fem + _plan_seconds(scenes), "memory_gb": 0.3}
+    return {"time_s": fem + scenes_cost(scenes)["time_s"], "memory_gb": 0.3}
 
 
 register_producer("scene_errors", scene_errors, estimate=_scene_errors_estimate, version="1")
