@@ -88,15 +88,19 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
     pattern = _lattice_pattern(x, radius, period)
     if pattern is not None:
         return _lattice_list(n, kernel, h, period, *pattern)
-    indptr, indices = _tree_pattern(x, radius, period)
-    rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
-    # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
-    x0, x1 = x[:, 0].copy(), x[:, 1].copy()
-    rx = x0[rows]
-    rx -= x0[indices]
-    ry = x1[rows]
-    ry -= x1[indices]
-    del x0, x1
+    near = None if period is not None else _near_lattice_pattern(x, radius)
+    if near is not None:
+        indptr, indices, rows, rx, ry = near
+    else:
+        indptr, indices = _tree_pattern(x, radius, period)
+        rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
+        # contiguous coordinate columns: gathers from them are twice as fast as from x[:, c]
+        x0, x1 = x[:, 0].copy(), x[:, 1].copy()
+        rx = x0[rows]
+        rx -= x0[indices]
+        ry = x1[rows]
+        ry -= x1[indices]
+        del x0, x1
     if period is not None:
         rx, ry = minimum_image(rx, period[0]), minimum_image(ry, period[1])
     r = np.hypot(rx, ry)
@@ -195,6 +199,106 @@ def _tree_pattern(x, radius, period):
     del pairs
     pattern = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(n, n))
     return pattern.indptr, pattern.indices
+
+
+# Largest deviation from the lattice sites, in spacings per coordinate, for which the
+# near-lattice pattern is tried: the jitter's own bound (``disorder.JITTER_RANGE``), beyond which
+# two particles can round to one site (the index table then declines anyway).
+NEAR_LATTICE_MAX = 0.5
+_NEAR_CHUNK = 1 << 18  # particles per block of the candidates' distance filter (its memory)
+
+
+def _near_lattice_pattern(x, radius):
+    """The tree's pattern for a set near a square lattice, by index arithmetic, else None:
+    ``(indptr, indices, rows, rx, ry)``, with the kept pairs' vectors x_a - x_b.
+
+    A jittered set (``disorder.jitter``: fluid within +-jitter dx per coordinate of its site,
+    walls and dummies on theirs) is a k x k lattice moved by at most ``dev`` spacings per
+    coordinate. The lattice is read off the set itself (k^2 particles, the bounding box's
+    side over k - 1 as the spacing, the nearest site of each particle) and ``dev`` is
+    measured, so nothing is assumed of where the set came from: a set for which it does not
+    hold (not k^2 particles, not square, ``dev`` above ``NEAR_LATTICE_MAX``, two particles on
+    one site) is None and goes to the tree. Two particles at lattice offset o are at least
+    max(|o_c| - 2 dev, 0) dx apart along each axis c, so the offsets whose bound is inside the
+    radius (21 at h = dx and jitter 0.2) give every pair closer than the radius
+    (``lattice.lattice_pattern``: sorted columns, self pairs included); the candidates are
+    then filtered by the tree's own test, |x_a - x_b|^2 <= radius^2 with the squared distance
+    summed as cKDTree sums it (its brute-force leaf test for p = 2, eps = 0), so the pattern
+    is the tree's pair for pair (tested bit for bit). Measured at 400 x 400, jitter 0.2:
+    0.12 s against the tree's 0.32 s for the pattern and the pair vectors.
+    """
+    from math import isqrt
+
+    n = len(x)
+    k = isqrt(n)
+    if n < 4 or k * k != n:
+        return None
+    lo = x.min(axis=0)
+    ext = x.max(axis=0) - lo
+    dx = float(ext[0]) / (k - 1)
+    if not dx > 0.0 or abs(float(ext[1]) - float(ext[0])) > 1e-9 * float(ext[0]):
+        return None
+    ij = np.rint((x - lo) / dx)
+    dev = float(np.abs(x - (lo + ij * dx)).max()) / dx
+    if not dev <= NEAR_LATTICE_MAX:
+        return None
+    # 2 dev with a margin far above the rounding of the sites and of dev itself: a wider
+    # candidate set costs only memory, the filter below decides
+    spread = 2.0 * dev + 1e-6
+    reach = radius / dx
+    m = int(np.ceil(reach + spread))
+    di, dj = np.meshgrid(np.arange(-m, m + 1), np.arange(-m, m + 1), indexing="xy")
+    bound = np.hypot(np.maximum(np.abs(di) - spread, 0.0), np.maximum(np.abs(dj) - spread, 0.0))
+    inside = bound.ravel() < reach
+    offsets = np.column_stack([di.ravel()[inside], dj.ravel()[inside]])
+    # the index table of ``lattice.lattice_pattern`` (walls all round: no periodic images),
+    # read at site + offset with the candidates kept in an (n, offsets) array, so that the
+    # distance filter runs before the sort and the pair vectors ride along with the pairs
+    ij = ij.astype(np.int64)
+    ext = ij.max(axis=0) + 1
+    if ij.min() < 0 or int(ext[0]) * int(ext[1]) != n:
+        return None
+    width = int(ext[0]) + 2 * m
+    small = np.int32 if n * len(offsets) < 2**31 - 1 else np.int64
+    table = np.full((int(ext[1]) + 2 * m, width), -1, dtype=small)
+    table[ij[:, 1] + m, ij[:, 0] + m] = np.arange(n, dtype=small)
+    if np.count_nonzero(table >= 0) != n:  # two particles on one site
+        return None
+    site = (ij[:, 1] + m) * width + (ij[:, 0] + m)
+    del ij
+    flat = table.ravel()
+    bits = max(1, int(len(offsets) - 1).bit_length())
+    key_t = np.int32 if (n << bits) < 2**31 - 1 else np.int64
+    x0, x1 = x[:, 0].copy(), x[:, 1].copy()
+    r2 = radius * radius  # cKDTree's upper bound for p = 2
+    counts = np.empty(n, dtype=small)
+    kept: list = []
+    for s in range(0, n, _NEAR_CHUNK):  # blocks of particles, not a loop over particles
+        e = min(n, s + _NEAR_CHUNK)
+        cand = flat[site[s:e, None] + (offsets[:, 1] * width + offsets[:, 0])[None, :]]
+        rx = x0[s:e, None] - x0[cand]  # (off-set sites, -1, are dropped below)
+        ry = x1[s:e, None] - x1[cand]
+        d2 = rx * rx
+        d2 += ry * ry  # (0 + dx^2) + dy^2 in cKDTree: the same two roundings
+        key = cand.astype(key_t, copy=False) << bits
+        key |= np.arange(len(offsets), dtype=key_t)[None, :]
+        key[(cand < 0) | ~(d2 <= r2)] = -1
+        del cand, d2
+        key.sort(axis=1)  # dropped candidates (-1) first, then increasing particle index
+        valid = key >= 0
+        counts[s:e] = np.count_nonzero(valid, axis=1)
+        keys = key[valid]
+        del key, valid
+        at = np.repeat(np.arange(e - s, dtype=np.intp) * len(offsets), counts[s:e])
+        at += keys & ((1 << bits) - 1)
+        keys >>= bits
+        kept.append((keys.astype(small, copy=False), rx.ravel()[at], ry.ravel()[at]))
+        del rx, ry, at, keys
+    indptr = np.zeros(n + 1, dtype=small)
+    np.cumsum(counts, out=indptr[1:])
+    indices, rx, ry = (np.concatenate([part[c] for part in kept]) for c in range(3))
+    rows = np.repeat(np.arange(n, dtype=small), counts)
+    return indptr, indices, rows, rx, ry
 
 
 # rounding of a float pair distance on a lattice, in units of eps * (largest |index| + reach):
