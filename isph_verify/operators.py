@@ -205,7 +205,7 @@ def _tree_pattern(x, radius, period):
 # near-lattice pattern is tried: the jitter's own bound (``disorder.JITTER_RANGE``), beyond which
 # two particles can round to one site (the index table then declines anyway).
 NEAR_LATTICE_MAX = 0.5
-_NEAR_CHUNK = 1 << 18  # particles per block of the candidates' distance filter (its memory)
+_NEAR_CHUNK = 1 << 17  # particles per block of the candidates' distance filter (its memory)
 
 
 def _near_lattice_pattern(x, radius):

@@ -122,18 +122,27 @@ def _amg_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
 
 
 # GMRES iterations allowed with the transform preconditioner before the multigrid takes over
-# (measured 35 at 400 x 400, jitter 0.2)
+# (measured 29 at 400 x 400, jitter 0.2)
 TRANSFORM_MAXITER = 200
+# Relative residual of the transform-preconditioned solve. y enters the steady solve only
+# through the incompatible part sigma y of the PPE source (the bordered system, ``steady``),
+# |sigma| ~ 7.6e-4 |s| at 400 x 400, jitter 0.2 (``ppe_incompatibility``), so an error e in y
+# moves that source by |sigma| |e|: at 1e-10 (y within 1.2e-11 of the 1e-13 solve's at N = 30,
+# 100, 400) the source moves by ~1e-14 relative, far below the coupled solve's own tolerance
+# (1e-10).
+# Measured at 400 x 400, jitter 0.2, against 1e-13: 29 instead of 35 iterations, the steady
+# fields within 3.2e-15 (u) and 1.7e-15 (p) relative; at 1e-8, 25 iterations and 4.5e-13.
+TRANSFORM_RTOL = 1e-10
 
 
 def _transform_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray, transform):
-    """A x = b by GMRES preconditioned with ``transform`` to ``AMG_RTOL`` on the true
+    """A x = b by GMRES preconditioned with ``transform`` to ``TRANSFORM_RTOL`` on the true
     residual, or None when it does not get there within ``TRANSFORM_MAXITER`` iterations.
 
     On a disordered set the lattice Laplacian of the mean stencil is spectrally close to the
     PPE matrix (the jitter perturbs each row, not the operator's scale), so the transform
     inverse is a preconditioner like the multigrid, without its set-up: measured at
-    400 x 400, jitter 0.2, 35 iterations and 0.5 s CPU against the multigrid's 27 iterations
+    400 x 400, jitter 0.2, 35 iterations (to 1e-13) and 0.5 s CPU against the multigrid's 27 iterations
     and 1.5 s (0.45 s of set-up), y within 9e-9 of the multigrid's (the two differ by 3e-9
     between pyamg settings at the same tolerance)."""
     from ..resources import one_blas_thread
@@ -145,13 +154,13 @@ def _transform_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray, transform)
             b,
             x0=x0,
             M=spla.LinearOperator((m, m), matvec=transform, dtype=float),
-            rtol=AMG_RTOL,
+            rtol=TRANSFORM_RTOL,
             atol=0.0,
             restart=100,
             maxiter=TRANSFORM_MAXITER // 100,
         )
     rel = float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
-    return x if rel <= AMG_RTOL else None
+    return x if rel <= TRANSFORM_RTOL else None
 
 
 def ppe_null_vector(d, ps_sys):
@@ -176,7 +185,9 @@ def ppe_null_vector(d, ps_sys):
     T, coupled = ps_sys.steady_unknowns(d)
     if coupled:
         return None
-    A = (d.L[: ps_sys.n_eq] @ T).tocsr()
+    # the pressure system's own matrix when the steady map is its own (``walls``: the same
+    # product, bit for bit), else formed
+    A = ps_sys.A if T is ps_sys.T else (d.L[: ps_sys.n_eq] @ T).tocsr()
     if not annihilates_constants(A):
         return None
     transform = None
