@@ -143,8 +143,8 @@ def _transform_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray, transform)
     PPE matrix (the jitter perturbs each row, not the operator's scale), so the transform
     inverse is a preconditioner like the multigrid, without its set-up: measured at
     400 x 400, jitter 0.2, 35 iterations (to 1e-13) and 0.5 s CPU against the multigrid's 27
-    iterations and 1.5 s (0.45 s of set-up), y within 9e-9 of the multigrid's (the two differ by 3e-9
-    between pyamg settings at the same tolerance)."""
+    iterations and 1.5 s (0.45 s of set-up), y within 9e-9 of the multigrid's (the two differ
+    by 3e-9 between pyamg settings at the same tolerance)."""
     from ..resources import one_blas_thread
 
     m = A.shape[0]
