@@ -241,6 +241,8 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
     same values at several point sets: the same bits as one call per point set)."""
     from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
 
+    from ..resources import one_blas_thread
+
     nE = len(values_fw)
     tiles = _tiles(ps, nE)
     cls = LinearNDInterpolator if method == "linear" else CloughTocher2DInterpolator
@@ -260,13 +262,18 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
         uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
         inverse = inverse.ravel()
         out = np.empty((len(pts),) + values_fw.shape[1:])
-        for t, key in enumerate(map(tuple, uniq.tolist())):  # tiles, not particles
-            interp = built.get(key)
-            if interp is None:
-                tri, idx = tiles.triangulation(key)
-                interp = built[key] = cls(tri, values_fw[idx])
-            at = inverse == t
-            out[at] = interp(pts[at])
+        # one BLAS thread: the barycentric transforms of a tile's simplices are one 2 x 2 LAPACK
+        # factorisation each, and with OpenBLAS's threads each costs a thread hand-off
+        # (measured in-process at 400 x 400 jittered: the two centrelines 6.8 s with two
+        # threads, 1.0 s with one; the CLI already runs on one)
+        with one_blas_thread():
+            for t, key in enumerate(map(tuple, uniq.tolist())):  # tiles, not particles
+                interp = built.get(key)
+                if interp is None:
+                    tri, idx = tiles.triangulation(key)
+                    interp = built[key] = cls(tri, values_fw[idx])
+                at = inverse == t
+                out[at] = interp(pts[at])
         if np.isnan(out).any():  # outside the hull: cannot happen with walls on the boundary
             raise InputError("points: outside the particle set's hull (no wall particles there)")
         return out
