@@ -224,8 +224,10 @@ def _near_lattice_pattern(x, radius):
     (``lattice.lattice_pattern``: sorted columns, self pairs included); the candidates are
     then filtered by the tree's own test, |x_a - x_b|^2 <= radius^2 with the squared distance
     summed as cKDTree sums it (its brute-force leaf test for p = 2, eps = 0), so the pattern
-    is the tree's pair for pair (tested bit for bit). Measured at 400 x 400, jitter 0.2:
-    0.12 s against the tree's 0.32 s for the pattern and the pair vectors.
+    is the tree's pair for pair (tested bit for bit). Measured at 400 x 400, jitter 0.2 (the
+    pattern and the pair vectors, one process, five times): 0.087-0.096 s against the tree's
+    0.136-0.156 s (0.34 s the first time); the whole list at 1000 x 1000 2.88 s against
+    3.17 s, peak memory +14 MB (0.91 GB).
     """
     from math import isqrt
 
