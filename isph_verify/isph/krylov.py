@@ -11,12 +11,10 @@ each cycle. Saad, Iterative Methods for Sparse Linear Systems, 2nd ed. (SIAM 200
 
 Measured against ``scipy.sparse.linalg.gmres`` (left-preconditioned, MGS by numpy dot and a
 temporary per axpy) on the coupled steady system of 400 x 400 jittered (0.2) particles
-(481,605 unknowns, GMRES(30), one BLAS thread, loaded 2-core machine): 52 instead of 53
-iterations; replayed warm in one process, five runs each, alternating, 1.96-2.47 s against
-2.32-2.93 s (mean 2.23 against 2.65 s; scipy's GMRES on the same right-preconditioned operator
-2.36 s), the Arnoldi step's own time (the solve less its products) 0.40-0.45 s against
-0.58-0.63 s; as the first solve of a fresh process (pyamg's import included), four each,
-1.97-2.35 s against 2.00-2.39 s (mean 2.15 against 2.24 s).
+(481,605 unknowns, GMRES(30), one BLAS thread, loaded 2-core machine, five runs each,
+alternating): 52 instead of 53 iterations, 1.96-2.47 s against 2.32-2.93 s (mean 2.23 against
+2.65 s); scipy's GMRES on the same right-preconditioned operator: 2.36 s. The Arnoldi step's own
+time (the solve less its products) 0.40-0.45 s against 0.58-0.63 s.
 """
 
 from __future__ import annotations

@@ -355,10 +355,8 @@ def _gmres(A, b, M, rtol, what, restart=UNRESTARTED):
     right-preconditioned GMRES with pyamg's BLAS modified Gram-Schmidt (``krylov.right_gmres``),
     whose residual is the true one. A deliberate change of the Krylov method from scipy's
     left-preconditioned GMRES: at 400 x 400, jitter 0.2, 52 instead of 53 iterations, the solve
-    2.15 s against 2.24 s as a fresh process's first (mean of four, alternating, pyamg's
-    import included; 2.23 s against 2.65 s replayed warm in one process), fields within 4.4e-10
-    of the previous ones (regression rule; 8.5e-10 at 1000 x 1000, 74 instead of 90
-    iterations); at 100 x 100 within 1.7e-10 (u), 2.3e-10 (v), 1.5e-10 (p) of the
+    2.23 s against 2.65 s (mean of five, alternating), fields within 4.4e-10 of the previous
+    ones (regression rule); at 100 x 100 within 1.7e-10 (u), 2.3e-10 (v), 1.5e-10 (p) of the
     direct solve's, where the left-preconditioned fields were within 6.8e-11, 1.1e-10, 5.4e-11
     (the same true residual, 1e-10, controls the error less tightly from the right).
     Otherwise (the lattice paths, 24-40 iterations in one cycle) scipy's GMRES as before, bit
