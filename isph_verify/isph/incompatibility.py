@@ -148,9 +148,6 @@ def _transform_solve(A: sp.csr_matrix, b: np.ndarray, x0: np.ndarray, transform)
     from ..resources import one_blas_thread
 
     m = A.shape[0]
-    # scipy's left-preconditioned GMRES, not ``krylov.right_gmres``: A_g^T is ill-conditioned
-    # and the left-preconditioned residual M r ~ the error is what pins y (right-preconditioned
-    # to the same true residual, 28 iterations, y moved by 2.3e-7 at 400 x 400, jitter 0.2)
     with one_blas_thread():
         x, _ = spla.gmres(
             A,

@@ -341,46 +341,14 @@ def _rows(A: sp.csr_matrix, k: int) -> sp.csr_matrix:
     return A if k == A.shape[0] else A[:k]
 
 
-# ``_gmres``: restart lengths below this are the restarted off-lattice paths (30, 50); the
-# lattice paths pass 200 (never reached: 24-40 iterations)
-UNRESTARTED = 200
-
-
-def _gmres(A, b, M, rtol, what, restart=UNRESTARTED):
-    """GMRES(``restart``, default 200; at most 2000 iterations) to the true relative residual
-    ``rtol``.
-
-    Restarted (``restart`` below ``UNRESTARTED``: the off-lattice coupled paths, GMRES(30) and
-    (50) on 3 N^2 unknowns, where the Arnoldi step costs as much as a preconditioned product):
-    right-preconditioned GMRES with pyamg's BLAS modified Gram-Schmidt (``krylov.right_gmres``),
-    whose residual is the true one. A deliberate change of the Krylov method from scipy's
-    left-preconditioned GMRES: at 400 x 400, jitter 0.2, 52 instead of 53 iterations, the solve
-    2.23 s against 2.65 s (mean of five, alternating), fields within 4.4e-10 of the previous
-    ones (regression rule); at 100 x 100 within 1.7e-10 (u), 2.3e-10 (v), 1.5e-10 (p) of the
-    direct solve's, where the left-preconditioned fields were within 6.8e-11, 1.1e-10, 5.4e-11
-    (the same true residual, 1e-10, controls the error less tightly from the right).
-    Otherwise (the lattice paths, 24-40 iterations in one cycle) scipy's GMRES as before, bit
-    for bit: there pyamg's import (80 ms) costs more than its Arnoldi step saves (measured
-    50 ms at N = 400, 28 iterations).
-
-    Measured and rejected: a hand-written right-preconditioned GMRES with classical
-    Gram-Schmidt on the basis as one array (BLAS level 2, reorthogonalised when needed) took the
-    same CPU time at 1.6e5 to 1e6 unknowns (111 iterations): the orthogonalisation is
-    memory-bound either way (each basis vector is read twice per step, from memory). So was
-    scipy's GCROT(20, 10) for the coupled path off the lattice (26% less CPU at 400 x 400
-    jittered): it stops on the true residual, where GMRES's left-preconditioned test is stricter,
-    and its solutions were 2e-9 from the direct solve's instead of 3e-12 (outside the regression
-    rule); pyamg's Householder GMRES (twice the Arnoldi traffic: 1.04-1.10 s against MGS's
-    0.40-0.41 s for 60 steps on 481,605 unknowns) and scipy's LGMRES (no faster: 2.50-3.01 s)."""
-    if restart < UNRESTARTED:
-        from .krylov import right_gmres
-
-        with one_blas_thread():
-            z, its, history, ok = right_gmres(A, b, M, rtol, restart, 2000 // restart)
-        if not ok:
-            res = np.linalg.norm(A @ z - b) / np.linalg.norm(b)
-            _not_converged(what, len(history) - 1, res, rtol, history, "residuals")
-        return z, its
+def _gmres(A, b, M, rtol, what, restart=200):
+    """scipy's GMRES(``restart``, default 200; at most 2000 iterations). Measured and rejected: a
+    hand-written right-preconditioned GMRES with classical Gram-Schmidt on the basis as one
+    array (BLAS level 2, reorthogonalised when needed) took the same CPU time at 1.6e5 to 1e6
+    unknowns (111 iterations): the orthogonalisation is memory-bound either way. So was scipy's
+    GCROT(20, 10) for the coupled path off the lattice (26% less CPU at 400 x 400 jittered): it
+    stops on the true residual, where GMRES's left-preconditioned test is stricter, and its
+    solutions were 2e-9 from the direct solve's instead of 3e-12 (outside the regression rule)."""
     history = []
 
     def cb(pr_norm):
@@ -400,18 +368,14 @@ def _gmres(A, b, M, rtol, what, restart=UNRESTARTED):
         )
     if info != 0:
         res = np.linalg.norm(A @ z - b) / np.linalg.norm(b)
-        _not_converged(what, len(history), res, rtol, history, "preconditioned residuals")
+        shown = history[:: max(1, len(history) // 6)][:6] + history[-1:]
+        raise NumericalError(
+            f"solver: GMRES on the {what} did not converge: {len(history)} iterations, true "
+            f"relative residual {res:.3g} > {rtol:g} (preconditioned residuals "
+            + ", ".join(f"{r:.2e}" for r in shown)
+            + "); try --solver direct"
+        )
     return z, len(history)
-
-
-def _not_converged(what, its, res, rtol, history, kind):
-    shown = history[:: max(1, len(history) // 6)][:6] + history[-1:]
-    raise NumericalError(
-        f"solver: GMRES on the {what} did not converge: {its} iterations, true "
-        f"relative residual {res:.3g} > {rtol:g} ({kind} "
-        + ", ".join(f"{r:.2e}" for r in shown)
-        + "); try --solver direct"
-    )
 
 
 def _schur_diagonal(op: SaddleOperator) -> np.ndarray:
