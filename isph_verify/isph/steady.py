@@ -348,7 +348,13 @@ def _gmres(A, b, M, rtol, what, restart=200):
     unknowns (111 iterations): the orthogonalisation is memory-bound either way. So was scipy's
     GCROT(20, 10) for the coupled path off the lattice (26% less CPU at 400 x 400 jittered): it
     stops on the true residual, where GMRES's left-preconditioned test is stricter, and its
-    solutions were 2e-9 from the direct solve's instead of 3e-12 (outside the regression rule)."""
+    solutions were 2e-9 from the direct solve's instead of 3e-12 (outside the regression rule).
+    Also rejected (fifth pass): right-preconditioned GMRES(30) with pyamg's BLAS modified
+    Gram-Schmidt off the lattice, stopping on the true residual: 52 instead of 53 iterations
+    at 400 x 400, jitter 0.2, and 2.15 s against 2.24 s as a fresh process's solve, but at the
+    same tolerance its fields were 2.5 x farther from the direct solve's (1.7e-10 against
+    6.8e-11 at 100 x 100) and 8.5e-10 from these at 1000 x 1000: a 4 % gain for accuracy;
+    pyamg's Householder variant doubles the Arnoldi traffic."""
     history = []
 
     def cb(pr_norm):
