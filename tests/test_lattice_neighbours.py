@@ -265,13 +265,29 @@ def test_lattice_nearest_neighbours_are_the_trees(hr):
     ps = cavity_lattice(15, dummy_layers(k.support * hr))
     nl = op.neighbour_list(ps.x, k, hr * ps.dx)
     for sel in (np.flatnonzero(ps.kind == FLUID), np.arange(ps.n)):
-        fast = disorder._lattice_nearest(nl, sel)
+        fast = disorder._list_nearest(nl, sel)
         tree = cKDTree(ps.x).query(ps.x[sel], k=2)[0][:, 1]
         # the offset's distance against the coordinates' (rounding: see _close_geometry)
         assert fast is not None and np.abs(fast - tree).max() <= 4.0 * EPS * np.abs(ps.x).max()
         assert np.all(fast == ps.dx)
-    # periodic lists and sets off the lattice keep the tree
+    # periodic lists keep the tree
     pp = periodic_lattice(8)
-    assert disorder._lattice_nearest(op.neighbour_list(pp.x, k, pp.dx, pp.period), [0]) is None
-    x = ps.x + 1e-3 * ps.dx * np.random.default_rng(0).uniform(-1, 1, ps.x.shape)
-    assert disorder._lattice_nearest(op.neighbour_list(x, k, hr * ps.dx), [0]) is None
+    assert disorder._list_nearest(op.neighbour_list(pp.x, k, pp.dx, pp.period), [0]) is None
+
+
+@pytest.mark.parametrize("jitter", [1e-3, 0.2, 0.5])
+def test_nearest_neighbours_off_the_lattice_are_the_trees(jitter):
+    """Off the lattice the nearest distance is the row's smallest pair distance r of the
+    list: hypot(rx, ry) against the tree's root of summed squares, so equal to a few
+    rounding units of the distance (both are correctly rounded to within 1 ulp of the exact
+    distance of the same two coordinate differences)."""
+    k = get_kernel("cubic")
+    ps = cavity_lattice(15, dummy_layers(k.support))
+    x = ps.x + jitter * ps.dx * np.random.default_rng(0).uniform(-1, 1, ps.x.shape)
+    sel = np.arange(ps.n)
+    fast = disorder._list_nearest(op.neighbour_list(x, k, ps.dx), sel)
+    tree = cKDTree(x).query(x, k=2)[0][:, 1]
+    assert fast is not None and np.abs(fast - tree).max() <= 4.0 * EPS * tree.max()
+    # a particle without a neighbour in its support: the tree is needed
+    far = np.vstack([x, [[10.0, 10.0]]])
+    assert disorder._list_nearest(op.neighbour_list(far, k, ps.dx), [len(x)]) is None
