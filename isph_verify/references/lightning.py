@@ -251,6 +251,23 @@ class LightningSolution:
 
         return self._blocks(points, block)[0]
 
+    def velocity_gradient(self, points) -> tuple[np.ndarray, ...]:
+        """u, v, u_x, u_y, v_x, v_y at ``points``: the analytic derivatives of the approximant.
+
+        With W = u - i v = conj(z) f' + g' - conj(f), dW/dz = conj(z) f'' + g'' = A and
+        dW/dconj(z) = f' - conj(f') = 2 i Im f', so W_x = A + 2 i Im f' and
+        W_y = i A + 2 Im f' (u_x + v_y = Re W_x - Im W_y = 0 identically)."""
+
+        def block(z):
+            phi, dphi, d2phi = self.basis.derivatives(z, 2)
+            f, df, d2f = phi @ self.coef_f, dphi @ self.coef_f, d2phi @ self.coef_f
+            big_w = np.conj(z) * df + dphi @ self.coef_g - np.conj(f)
+            a = np.conj(z) * d2f + d2phi @ self.coef_g
+            w_x, w_y = a + 2j * df.imag, 1j * a + 2.0 * df.imag
+            return big_w.real, -big_w.imag, w_x.real, w_y.real, -w_x.imag, -w_y.imag
+
+        return self._blocks(points, block)
+
     def vorticity(self, points) -> np.ndarray:
         """omega = v_x - u_y = -4 Im f'."""
         return self._blocks(
@@ -448,7 +465,7 @@ def primary_vortex(sol: LightningSolution) -> tuple[float, np.ndarray]:
 
 
 def _psi_minimum(sol: LightningSolution) -> float:
-    """min psi: the grid minimum refined by Nelder-Mead on psi itself."""
+    """min psi: the grid minimum refined by ``_extremum``."""
     s = np.linspace(0.02, 0.98, 49)
     X, Y = np.meshgrid(s, s)
     pts = np.column_stack((X.ravel(), Y.ravel()))
@@ -458,11 +475,59 @@ def _psi_minimum(sol: LightningSolution) -> float:
 
 
 def _extremum(sol: LightningSolution, start, psi0: float, size: float):
-    """Extremum of psi near ``start`` (Nelder-Mead on psi / |psi0|, initial simplex ``size``).
+    """Extremum of psi near ``start``: ``(psi, centre)``.
 
-    The eddy's velocity (|psi| / r ~ 3e-8 for the second eddy) is comparable to the
-    approximation's velocity error next to the wall, so the stagnation point is not a
-    reliable marker there; psi itself is (its error vanishes on the walls)."""
+    The approximant's psi is analytic with exact derivatives, so its extremum is the zero of
+    grad psi = (-v, u): Newton's method with the analytic Jacobian (``_newton_extremum``,
+    MINPACK's hybrj through scipy.optimize.root). Accepted if it converged to a point within
+    ``2 size`` of ``start`` that is an extremum of the kind psi0's sign asks for (a minimum
+    for psi0 < 0); otherwise (not met by any point of the quick or full report, nor the
+    60-pole test) the Nelder-Mead search on psi / |psi0| that this function used before
+    (``_nelder_mead_extremum``). Replaced for time: the Nelder-Mead search took 100-240 psi
+    evaluations per eddy and, for the regularised lid's second right eddy (|psi| ~ 5e-11),
+    did not meet its own tolerance in 1000 iterations (3872 evaluations, 3.3 s); Newton takes
+    a handful. Note: for the eddies the approximant's stagnation point is the approximant's
+    extremum of psi, not necessarily the exact flow's: near the wall the eddy's velocity
+    (|psi| / r ~ 3e-8 for the second eddy) is comparable to the approximation's velocity
+    error, so either search finds the approximant's extremum, whose psi (its error vanishes on
+    the walls) is the reported quantity."""
+    r = _newton_extremum(sol, start, psi0, size)
+    return r if r is not None else _nelder_mead_extremum(sol, start, psi0, size)
+
+
+def _newton_extremum(sol: LightningSolution, start, psi0: float, size: float):
+    """``(psi, centre)`` of the zero of the velocity near ``start`` by Newton (hybrj), or None
+    if the Newton step left at its result exceeds 1e-6 ``size`` (the Nelder-Mead search's
+    ``xatol``), the result left the ``2 size`` neighbourhood of ``start`` or is not an
+    extremum of the sign of ``psi0`` (det of the Hessian of psi = det d(u, v)/d(x, y) > 0;
+    psi_xx = -v_x > 0 at a minimum)."""
+    from scipy.optimize import root
+
+    start = np.asarray(start, float)
+
+    def fun(q):
+        u, v, ux, uy, vx, vy = sol.velocity_gradient(np.clip(q, 0.0, 1.0)[None, :])
+        return np.array([u[0], v[0]]), np.array([[ux[0], uy[0]], [vx[0], vy[0]]])
+
+    # hybrj's own test (xtol) may report "no progress" at the rounding floor of the velocity
+    # (the second eddy: |u| ~ 1e-8, its rounding ~1e-16); the acceptance test is the size of
+    # the Newton step left at the result, against the old search's tolerance 1e-6 size
+    r = root(fun, start, jac=True, method="hybr", options={"xtol": 1e-13})
+    q = np.clip(r.x, 0.0, 1.0)
+    if not np.all(np.isfinite(q)) or np.abs(q - start).max() > 2 * size:
+        return None
+    vel, jac = fun(q)
+    det = np.linalg.det(jac)
+    if not det > 0.0 or np.sign(-jac[1, 0]) != -np.sign(psi0):
+        return None
+    if np.abs(np.linalg.solve(jac, vel)).max() > 1e-6 * size:
+        return None
+    return float(sol.psi(q[None, :])[0]), q
+
+
+def _nelder_mead_extremum(sol: LightningSolution, start, psi0: float, size: float):
+    """Extremum of psi near ``start`` (Nelder-Mead on psi / |psi0|, initial simplex ``size``):
+    the fallback of ``_extremum``."""
     from scipy.optimize import minimize
 
     sgn = -np.sign(psi0) / abs(psi0)
@@ -485,7 +550,7 @@ def moffatt_eddies(sol: LightningSolution) -> dict:
     """The first two Moffatt eddies in each bottom corner: psi extremum and centre.
 
     Started from the extrema of psi on the corner bisector (r in [1e-4, 0.3]), refined by
-    a Nelder-Mead search on psi (see ``_extremum``). Moffatt (J. Fluid Mech. 18, 1964): in a
+    Newton's method on the velocity (see ``_extremum``). Moffatt (J. Fluid Mech. 18, 1964): in a
     90-degree corner the
     intensity ratio of successive eddies is about exp(pi p / q) ~ 3.5e4 and the size ratio
     exp(pi / q) ~ 16 (p + i q the first complex eigenvalue), so the second eddy sits at
@@ -514,17 +579,24 @@ def moffatt_eddies(sol: LightningSolution) -> dict:
 
 
 def centreline_extrema(sol: LightningSolution) -> dict:
-    """min u on x = 0.5 and max / min v on y = 0.5 (bounded scalar search)."""
+    """min u on x = 0.5 and max / min v on y = 0.5 (bounded scalar search).
+
+    Bracketed by the extreme sample of 201 equally spaced points on the line, all evaluated
+    in one call (one point per call took 0.2 s of the 0.3 s)."""
     from scipy.optimize import minimize_scalar
 
+    s = np.linspace(0.0, 1.0, 201)
+    lines = {
+        0: sol.evaluate(np.column_stack((np.full_like(s, 0.5), s))),
+        1: sol.evaluate(np.column_stack((s, np.full_like(s, 0.5)))),
+    }
+
     def extremum(axis, comp, sign):
-        def f(s):
-            pt = np.array([[0.5, s]]) if axis == 0 else np.array([[s, 0.5]])
+        def f(q):
+            pt = np.array([[0.5, q]]) if axis == 0 else np.array([[q, 0.5]])
             return sign * float(sol.evaluate(pt)[comp][0])
 
-        s = np.linspace(0.0, 1.0, 201)
-        vals = [f(q) for q in s]
-        k = int(np.argmin(vals))
+        k = int(np.argmin(sign * lines[axis][comp]))
         lo, hi = s[max(k - 1, 0)], s[min(k + 1, s.size - 1)]
         r = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         return {"value": sign * float(r.fun), ("y" if axis == 0 else "x"): float(r.x)}
