@@ -66,8 +66,12 @@ def test_supports_only_the_channel():
 
 
 def test_routing():
-    d, system, _ = _channel(n=20)
-    assert solve_steady(d, system, "auto").solver == "direct"  # small N: LU as before
+    from isph_verify.isph.auto_solver import LU_MAX_SIDE
+
+    d, system, _ = _channel(n=LU_MAX_SIDE)
+    assert solve_steady(d, system, "auto").solver == "direct"  # small N: LU
+    d, system, _ = _channel(n=LU_MAX_SIDE + 1)
+    assert solve_steady(d, system, "auto").solver == "krylov-coupled"
     d, system, _ = _channel(n=42)
     assert solve_steady(d, system, "auto").solver == "krylov-coupled"
     assert solve_steady(d, system, "direct").solver == "direct"

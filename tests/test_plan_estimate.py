@@ -12,6 +12,12 @@ from isph_verify.studies.cases import get_producer
 @pytest.mark.parametrize(
     "keys",
     [
+        {"n": 19},  # the auto rule's edges (auto_solver): LU up to 19 on the lattice ...
+        {"n": 20},
+        {"n": 20, "h_over_dx": 1.2},
+        {"n": 20, "arrangement": "jittered", "jitter": 0.0},  # (a lattice set)
+        {"n": 40, "arrangement": "jittered", "jitter": 0.2},  # ... and up to 40 off it
+        {"scene": "channel", "n": 20},
         {"n": 30},
         {"n": 45},
         {"n": 45, "solver": "direct"},

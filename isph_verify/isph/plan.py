@@ -13,17 +13,19 @@ from ..kernels import get_kernel
 from ..lattice import dummy_layers
 from ..scene import Scene
 from ..moments import lattice_offsets
+from .auto_solver import auto_solver
 
 BYTES_PER_PAIR = 210.0
 BUILD_S_PER_PAIR = 0.55e-6
 STEADY_S_PER_FLUID = 1.0e-5
 STEP_S_PER_PAIR = 1.2e-8  # one march step: 8 sparse products + one LU solve, per pair
 # Sparse LU of the steady saddle system (``steady.solve_steady`` "direct": --solver direct,
-# N <= 40): its fill grows faster than the unknowns. Power laws through the measured
-# periodic channel's LU, SuperLU with MMD on K^T K (``steady``): N = 140, h = 1.2 dx
-# (58,800 unknowns, 21-point stencil) 25 s and 1.4 GB above the interpreter; N = 100 and
-# 140 at h = dx and 1.2 dx give the exponents (time 1.6 in the unknowns, memory 1.36; both
-# about linear in the stencil). An estimate for scheduling and the up-front memory refusal.
+# or ``auto`` at small N, ``auto_solver``): its fill grows faster than the unknowns. Power
+# laws through the measured periodic channel's LU, SuperLU with MMD on K^T K (``steady``):
+# N = 140, h = 1.2 dx (58,800 unknowns, 21-point stencil) 25 s and 1.4 GB above the
+# interpreter; N = 100 and 140 at h = dx and 1.2 dx give the exponents (time 1.6 in the
+# unknowns, memory 1.36; both about linear in the stencil). An estimate for scheduling and
+# the up-front memory refusal.
 LU_REF_UNKNOWNS, LU_REF_STENCIL = 58_800, 21
 LU_REF_S, LU_REF_GB = 25.0, 1.4
 LU_TIME_EXPONENT, LU_MEMORY_EXPONENT = 1.6, 1.36
@@ -103,9 +105,14 @@ def scenes_cost(scenes) -> dict:
 
 def steady_path(scene: Scene, periodic: bool) -> str:
     """``"direct"`` or ``"krylov"``: the path ``steady.solve_steady`` takes for the scene
-    (sparse LU for ``solver = "direct"``, for ``auto`` up to 40 particles per side, and for
-    periodic sets other than the channel, whose FFT-x inverse ``periodic_inverse`` is)."""
-    if scene.solver == "direct" or (scene.solver == "auto" and scene.n <= 40):
+    (sparse LU for ``solver = "direct"``, for ``auto`` as ``auto_solver.auto_solver`` says:
+    up to 19 particles per side on the lattice, 40 off it; and for periodic sets other than
+    the channel, whose FFT-x inverse ``periodic_inverse`` is)."""
+    # on the lattice as ``discretisation.build`` decides it
+    on_lattice = scene.arrangement == "lattice" or scene.jitter == 0.0
+    if scene.solver == "direct" or (
+        scene.solver == "auto" and auto_solver(scene.n, on_lattice) == "direct"
+    ):
         return "direct"
     return "direct" if periodic and scene.scene != "channel" else "krylov"
 

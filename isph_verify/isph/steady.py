@@ -33,6 +33,7 @@ from scipy.fft import dstn, idstn
 
 from ..errors import NumericalError
 from ..resources import one_blas_thread
+from .auto_solver import auto_solver
 from .discretisation import Discretisation
 from .lattice_solvers import EmbeddedDirichletInverse, needs_embedding
 from .walls import PressureSystem
@@ -516,9 +517,10 @@ def solve_steady(
 ) -> SteadyResult:
     """Steady state by sparse LU (``direct``) or GMRES (``krylov``: the pressure Schur
     complement when the sine-transform inverse of V is exact, h = dx; otherwise the coupled
-    system). ``auto`` takes LU up to 40 x 40 fluid particles and GMRES beyond."""
+    system). ``auto``: ``auto_solver.auto_solver`` (LU up to 19 x 19 fluid particles on the
+    lattice, 40 x 40 off it; GMRES beyond; measurements there)."""
     if solver == "auto":
-        solver = "direct" if d.ps.n_side <= 40 else "krylov"
+        solver = auto_solver(d.ps.n_side, d.on_lattice)
     if d.ps.period is not None:  # transforms: walls all round or the channel (periodic x)
         from .periodic_inverse import supports
 
