@@ -42,6 +42,9 @@ def line_panels(panels, ncols=2, width=5.2, height=3.6, sharex=False) -> str:
             ax.axhline(panel["hline"], color="0.5", lw=0.8, ls=":")
         ax.set_xscale("log" if panel.get("logx") else "linear")
         ax.set_yscale("log" if panel.get("logy") else "linear")
+        for axis, log in ((ax.xaxis, panel.get("logx")), (ax.yaxis, panel.get("logy"))):
+            if log:
+                plain_log_labels(axis)
         ax.set_title(panel.get("title", ""), fontsize=10)
         ax.set_xlabel(panel.get("xlabel", ""))
         ax.set_ylabel(panel.get("ylabel", ""))
@@ -52,6 +55,40 @@ def line_panels(panels, ncols=2, width=5.2, height=3.6, sharex=False) -> str:
         ax.set_visible(False)
     _panel_margins(fig, nrows, ncols, width, height)
     return to_data_uri(fig)
+
+
+_SUPERSCRIPT = str.maketrans(
+    "0123456789-", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b"
+)
+
+
+class PlainLogFormatter(matplotlib.ticker.LogFormatterSciNotation):
+    """matplotlib's log-axis labels (the same ticks labelled, the same numbers) as plain text
+    with Unicode superscripts, 10\u207b\u00b3 and 2\u00d710\u207b\u00b3, instead of mathtext.
+
+    Measured: the mathtext labels' parsing (pyparsing) and layout were the largest part of
+    the quick report's figure time (``_get_layout`` 2.3 s, pyparsing 0.9 s of 7.9 s of
+    savefig under the profiler); DejaVu Sans, matplotlib's default font, has the glyphs."""
+
+    def __call__(self, x, pos=None):
+        label = super().__call__(x, pos)
+        if not label:
+            return label
+        body = label.removeprefix("$\\mathdefault{").removesuffix("}$")
+        if "^{" not in body:  # a plain number below axes.formatter.min_exponent
+            return body.replace("-", "\u2212")
+        mantissa, exponent = body.split("^{")
+        mantissa = mantissa.replace("\\times", "\u00d7").replace("-", "\u2212")
+        return mantissa + exponent.removesuffix("}").translate(_SUPERSCRIPT)
+
+
+def plain_log_labels(axis) -> None:
+    """``PlainLogFormatter`` for the major and minor labels of a log ``axis``, with the
+    arguments ``LogScale`` gives its own formatters (default ``subs``: minor labels allowed,
+    shown when the axis spans too few decades for the major ones)."""
+    base = axis.get_transform().base
+    axis.set_major_formatter(PlainLogFormatter(base))
+    axis.set_minor_formatter(PlainLogFormatter(base, labelOnlyBase=False))
 
 
 # Margins of ``line_panels`` in inches: tick labels and axis label on the left and below each
