@@ -70,3 +70,51 @@ def test_panel_margins_in_inches():
     assert (left.y0 - low.y1) * 7.2 == pytest.approx(m["hspace"], rel=1e-12)
     assert (1 - left.y1) * 7.2 == pytest.approx(m["top"], rel=1e-12)
     matplotlib.pyplot.close(fig)
+
+
+SUPERSCRIPTS = "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079\u207b"
+
+
+@pytest.mark.parametrize("limits", [(1e-4, 0.2), (2e-3, 4.5e-2), (1e-12, 1e3), (0.3, 0.9)])
+def test_plain_log_labels_are_matplotlibs_labels_in_plain_text(limits):
+    """``PlainLogFormatter`` labels exactly the ticks matplotlib's mathtext formatter labels
+    (major and minor: a span under one decade labels minor ticks), each with the tick's
+    number: the label read back (superscripts and the times sign undone) equals the tick
+    value within 1e-12 relative (ticks sit at whole coefficients times decades), and it holds
+    no mathtext. A dropped minus sign or digit fails by a factor of 10 or more."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    ax.set_yscale("log")
+    ax.set_ylim(*limits)
+    plain = {"major": figures.PlainLogFormatter(10.0), "minor": None}
+    plain["minor"] = figures.PlainLogFormatter(10.0, labelOnlyBase=False)
+    undo = str.maketrans(SUPERSCRIPTS, "0123456789-")
+    labelled = 0
+    for which, ref in (
+        ("major", ax.yaxis.get_major_formatter()),
+        ("minor", ax.yaxis.get_minor_formatter()),
+    ):
+        locs = ax.yaxis.get_majorticklocs() if which == "major" else ax.yaxis.get_minorticklocs()
+        ref.set_locs(locs)
+        mine = plain[which]
+        mine.set_axis(ax.yaxis)
+        mine.set_locs(locs)
+        for x in locs:
+            a, b = ref(x), mine(x)
+            assert (a == "") == (b == "")
+            if not b:
+                continue
+            labelled += 1
+            assert "$" not in b and "\\" not in b
+            text = b.replace("\u2212", "-")
+            head = text.rstrip(SUPERSCRIPTS)
+            if head != text:  # [m x]10^e
+                assert head.endswith("10")
+                mant = head[:-2].removesuffix("\u00d7") or "1"
+                value = float(mant) * 10.0 ** int(text[len(head) :].translate(undo))
+            else:
+                value = float(text)
+            assert abs(value / x - 1.0) < 1e-12
+    plt.close(fig)
+    assert labelled >= 2

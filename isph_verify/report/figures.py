@@ -45,7 +45,10 @@ def line_panels(panels, ncols=2, width=5.2, height=3.6, sharex=False) -> str:
         for axis, log in ((ax.xaxis, panel.get("logx")), (ax.yaxis, panel.get("logy"))):
             if log:
                 plain_log_labels(axis)
-        ax.set_title(panel.get("title", ""), fontsize=10)
+        # a log y axis has no offset text and the x ticks are below, so matplotlib's automatic
+        # title placement (a tight bbox of the y axis per title, 7 % of the figures' time)
+        # would leave the title at y = 1: given, the same pixels
+        ax.set_title(panel.get("title", ""), fontsize=10, y=1.0 if panel.get("logy") else None)
         ax.set_xlabel(panel.get("xlabel", ""))
         ax.set_ylabel(panel.get("ylabel", ""))
         ax.grid(True, which="both", alpha=0.3)
@@ -171,13 +174,14 @@ def error_maps(maps, ncols=3) -> str:
             s, s, np.clip(m, norm.vmin, None), norm=norm, cmap="magma", shading="nearest"
         )
         ax.set_aspect("equal")
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=9, y=1.0)  # as line_panels: axes on [0, 1], no offset text
         ax.set_xlabel("x / L")
     for ax in axes.ravel()[len(maps) :]:
         ax.set_visible(False)
     fig.tight_layout()
     if im is not None:
-        fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.85, label="|u_SPH - u_FEM| / U")
+        bar = fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.85, label="|u_SPH - u_FEM| / U")
+        plain_log_labels(bar.ax.yaxis)
     return to_data_uri(fig)
 
 
