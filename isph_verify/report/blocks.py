@@ -125,26 +125,54 @@ def finite(*values) -> bool:
 
 def first_non_finite(obj, path: str = "") -> str | None:
     """Key path (``rows[2].rms_u``) of the first NaN or infinite number in a nested record,
-    None if it holds none. None, strings and bools are not numbers and are skipped."""
+    None if it holds none. None, strings and bools are not numbers and are skipped.
+
+    The path is formed only for the bad value found (``_first_bad`` returns its keys): every
+    check scans its records, and forming a path string per number was 0.26 s of the quick
+    report under the profiler (122,000 calls)."""
+    bad = _first_bad(obj)
+    if bad is None:
+        return None
+    steps, leaf = bad
+    for kind, key in reversed(steps):
+        if kind == "key":
+            path = f"{path}.{key}" if path else str(key)
+        elif kind == "index":
+            path = f"{path}[{key}]"
+        else:  # an array's element
+            path += "".join(f"[{int(i)}]" for i in key)
+    return (path or "(value)") if leaf == "number" else path
+
+
+def _first_bad(obj):
+    """``(steps, leaf)`` of the first non-finite number in ``obj`` (steps leaf first:
+    ("key", k), ("index", i), ("element", index tuple); leaf "number" or "array"), or None."""
     if isinstance(obj, dict):
-        for k, v in obj.items():
-            bad = first_non_finite(v, f"{path}.{k}" if path else str(k))
-            if bad is not None:
-                return bad
+        kind, items = "key", obj.items()
     elif isinstance(obj, (list, tuple)):
-        for i, v in enumerate(obj):
-            bad = first_non_finite(v, f"{path}[{i}]")
-            if bad is not None:
-                return bad
-    elif isinstance(obj, float) and not math.isfinite(obj):
-        return path or "(value)"
+        kind, items = "index", enumerate(obj)
+    elif isinstance(obj, float):
+        return None if math.isfinite(obj) else ([], "number")
     elif hasattr(obj, "dtype") and getattr(obj.dtype, "kind", "") in "fc":
         import numpy as np
 
         arr = np.asarray(obj)
-        if not np.isfinite(arr).all():
-            idx = np.argwhere(~np.isfinite(arr))[0]
-            return path + "".join(f"[{int(i)}]" for i in idx)
+        if np.isfinite(arr).all():
+            return None
+        return [("element", tuple(np.argwhere(~np.isfinite(arr))[0]))], "array"
+    else:
+        return None
+    for key, v in items:
+        if type(v) is float:  # the common leaf, checked without a call
+            if not math.isfinite(v):
+                return [(kind, key)], "number"
+            continue
+        if v is None or type(v) in (str, int, bool):
+            continue
+        bad = _first_bad(v)
+        if bad is not None:
+            bad[0].append((kind, key))
+            return bad
     return None
 
 
