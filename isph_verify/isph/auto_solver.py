@@ -39,8 +39,8 @@ disorder at every N up to 40: jitter 0.5, h = dx, Method 2 took 246, 316, 218, 1
 1114 / 132 ms krylov / direct; fields up to 4e-8 from LU's), Method 1 82-190 iterations;
 at jitter 0.2-0.3 with Method 2 it is slower up to N = 25. So the rule off the lattice
 stays LU up to ``LU_MAX_SIDE_OFF_LATTICE`` = 40, as before (moderate disorder would gain:
-jitter 0.2, h = 1.2 dx, N = 40, 54 ms krylov, 274 ms direct; not taken, since the iteration count depends
-on the disorder and the method, which the rule does not see).
+jitter 0.2, h = 1.2 dx, N = 40, 54 ms krylov, 274 ms direct; not taken, since the iteration
+count depends on the disorder and the method, which the rule does not see).
 """
 
 from __future__ import annotations

@@ -477,20 +477,23 @@ def _psi_minimum(sol: LightningSolution) -> float:
 def _extremum(sol: LightningSolution, start, psi0: float, size: float):
     """Extremum of psi near ``start``: ``(psi, centre)``.
 
-    The approximant's psi is analytic with exact derivatives, so its extremum is the zero of
+    The approximant's psi is analytic with exact derivatives, so its extremum is a zero of
     grad psi = (-v, u): Newton's method with the analytic Jacobian (``_newton_extremum``,
-    MINPACK's hybrj through scipy.optimize.root). Accepted if it converged to a point within
-    ``2 size`` of ``start`` that is an extremum of the kind psi0's sign asks for (a minimum
-    for psi0 < 0); otherwise (not met by any point of the quick or full report, nor the
-    60-pole test) the Nelder-Mead search on psi / |psi0| that this function used before
-    (``_nelder_mead_extremum``). Replaced for time: the Nelder-Mead search took 100-240 psi
-    evaluations per eddy and, for the regularised lid's second right eddy (|psi| ~ 5e-11),
-    did not meet its own tolerance in 1000 iterations (3872 evaluations, 3.3 s); Newton takes
-    a handful. Note: for the eddies the approximant's stagnation point is the approximant's
-    extremum of psi, not necessarily the exact flow's: near the wall the eddy's velocity
+    MINPACK's hybrj through scipy.optimize.root), from the same start. If its result fails
+    the tests there, the Nelder-Mead search on psi / |psi0| this function used before
+    (``_nelder_mead_extremum``); measured: never taken in the lightning jobs of the quick
+    report, the convergence tables of 4-60 poles per corner (both lids) or the 60-pole test.
+    Replaced for time: Nelder-Mead took 100-260 psi evaluations per eddy and, for the
+    regularised lid's second right eddy (|psi| ~ 5e-11), did not meet its own tolerance in
+    1000 iterations (3872 evaluations, 3.3 s); Newton takes 15-35 evaluations. It is also
+    closer: psi's rounding noise (std 3e-17 - 1e-16 near the eddies) is larger than its
+    variation within 1e-6 of the centre, so Nelder-Mead stopped up to 1.2e-6 away (the left
+    and right eddies' centres were not mirror images to 1e-6) and at a psi lower by the
+    noise (<= 4e-16); Newton's centres have velocities at the rounding floor (<= 6e-16). As
+    before, the centre is the approximant's extremum: near the wall the eddy's velocity
     (|psi| / r ~ 3e-8 for the second eddy) is comparable to the approximation's velocity
-    error, so either search finds the approximant's extremum, whose psi (its error vanishes on
-    the walls) is the reported quantity."""
+    error, and psi (its error
+    vanishes on the walls) is the reported quantity."""
     r = _newton_extremum(sol, start, psi0, size)
     return r if r is not None else _nelder_mead_extremum(sol, start, psi0, size)
 
