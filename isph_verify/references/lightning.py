@@ -492,8 +492,7 @@ def _extremum(sol: LightningSolution, start, psi0: float, size: float):
     noise (<= 4e-16); Newton's centres have velocities at the rounding floor (<= 6e-16). As
     before, the centre is the approximant's extremum: near the wall the eddy's velocity
     (|psi| / r ~ 3e-8 for the second eddy) is comparable to the approximation's velocity
-    error, and psi (its error
-    vanishes on the walls) is the reported quantity."""
+    error, and psi (its error vanishes on the walls) is the reported quantity."""
     r = _newton_extremum(sol, start, psi0, size)
     return r if r is not None else _nelder_mead_extremum(sol, start, psi0, size)
 
