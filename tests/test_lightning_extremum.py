@@ -50,18 +50,12 @@ def test_newton_eddies_agree_with_nelder_mead(uniform):
     rounding noise exceeds its variation (1/2 |H| dx^2 ~ 5e-18 at dx = 1e-6); left/right
     centres mirror images within 1.4e-10 (Nelder-Mead's 1.0e-6). Asserted: velocity 1e-14,
     psi 5e-16, centres 2e-6, mirror 1e-8 (which the Nelder-Mead centres fail)."""
-    t = np.geomspace(1e-4, 0.3, 3000)
     centres = {}
-    for name, corner, sgn in (("left", 0.0, 1.0), ("right", 1.0, -1.0)):
-        pts = np.column_stack((corner + sgn * t, t))
-        ps = uniform.psi(pts)
-        first = int(np.argmax(np.where(t > 0.01, ps, -np.inf)))
-        second = int(np.argmin(np.where(t < t[first] / 4, ps, np.inf)))
-        for key, k in (("first", first), ("second", second)):
-            size = 0.2 * t[k]
-            newton = ln._newton_extremum(uniform, pts[k], ps[k], size)
+    for name, starts in ln.eddy_starts(uniform).items():
+        for key, (pt, psi, size) in starts.items():
+            newton = ln._newton_extremum(uniform, pt, psi, size)
             assert newton is not None
-            nm = ln._nelder_mead_extremum(uniform, pts[k], ps[k], size)
+            nm = ln._nelder_mead_extremum(uniform, pt, psi, size)
             u, v, *_ = uniform.velocity_gradient(newton[1][None, :])
             assert np.hypot(u[0], v[0]) < 1e-14
             assert abs(newton[0] - nm[0]) < 5e-16

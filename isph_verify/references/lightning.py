@@ -548,6 +548,24 @@ def _nelder_mead_extremum(sol: LightningSolution, start, psi0: float, size: floa
     return float(f(r.x) / sgn), np.clip(r.x, 0.0, 1.0)
 
 
+def eddy_starts(sol: LightningSolution) -> dict:
+    """Starting points of the eddy searches: {"left" | "right": {"first" | "second":
+    (point, psi there, search size)}}, the extrema of psi on each bottom corner's bisector
+    sampled at 3000 radii r in [1e-4, 0.3] (the first eddy beyond r = 0.01, the second
+    inside a quarter of its radius), the size 0.2 r."""
+    t = np.geomspace(1e-4, 0.3, 3000)
+    out = {}
+    for name, corner, sgn in (("left", 0.0, 1.0), ("right", 1.0, -1.0)):
+        pts = np.column_stack((corner + sgn * t, t))
+        ps = sol.psi(pts)
+        first = int(np.argmax(np.where(t > 0.01, ps, -np.inf)))
+        second = int(np.argmin(np.where(t < t[first] / 4, ps, np.inf)))
+        out[name] = {
+            key: (pts[k], ps[k], 0.2 * t[k]) for key, k in (("first", first), ("second", second))
+        }
+    return out
+
+
 def moffatt_eddies(sol: LightningSolution) -> dict:
     """The first two Moffatt eddies in each bottom corner: psi extremum and centre.
 
@@ -558,16 +576,11 @@ def moffatt_eddies(sol: LightningSolution) -> dict:
     exp(pi / q) ~ 16 (p + i q the first complex eigenvalue), so the second eddy sits at
     r ~ 0.003 with |psi| ~ 6e-11: it needs poles and samples within 1e-4 of the corner.
     """
-    t = np.geomspace(1e-4, 0.3, 3000)
     out = {}
-    for name, corner, sgn in (("left", 0.0, 1.0), ("right", 1.0, -1.0)):
-        pts = np.column_stack((corner + sgn * t, t))
-        ps = sol.psi(pts)
-        first = int(np.argmax(np.where(t > 0.01, ps, -np.inf)))
-        second = int(np.argmin(np.where(t < t[first] / 4, ps, np.inf)))
+    for name, starts in eddy_starts(sol).items():
         rec = {}
-        for key, k in (("first", first), ("second", second)):
-            val, c = _extremum(sol, pts[k], ps[k], 0.2 * t[k])
+        for key, (pt, psi, size) in starts.items():
+            val, c = _extremum(sol, pt, psi, size)
             rec[key] = {"psi": val, "centre": c.tolist()}
         ok = rec["first"]["psi"] > 0.0 and rec["second"]["psi"] < 0.0
         out[name] = {
