@@ -264,8 +264,7 @@ def _list_nearest(nl, sel):
     else:
         r = np.array(nl.r, dtype=float)
         r[nl.diag] = np.inf
-    if np.any(np.diff(nl.indptr) == 0):
-        return None
+    # every row holds its self pair (``diag``), so no row is empty for reduceat
     nearest = np.minimum.reduceat(r, nl.indptr[:-1])[sel]
     return nearest if np.isfinite(nearest).all() else None
 

@@ -218,6 +218,29 @@ def lattice_sites(x: np.ndarray) -> tuple[np.ndarray, float] | None:
     return ij.astype(np.int64), dx
 
 
+def site_table(ij: np.ndarray, lo, ext, reach, cells=(0, 0), dtype=np.int64):
+    """The lookup table from lattice site to particle of the box [lo, lo + ext) of sites,
+    padded by ``reach[c]`` along axis c (the periodic images along a periodic axis,
+    ``cells[c]`` > 0; -1 elsewhere and at sites without a particle): ``(flat, site, width)``,
+    the table flattened row-major (rows j, columns i; ``dtype``), each particle's own
+    position in it, and the padded row length. None when two particles share a site."""
+    n = len(ij)
+    table = np.full((ext[1], ext[0]), -1, dtype=np.int64)
+    table[ij[:, 1] - lo[1], ij[:, 0] - lo[0]] = np.arange(n)
+    if np.count_nonzero(table >= 0) != n:
+        return None
+    for axis, c in ((0, 1), (1, 0)):  # table axis 0 is j, axis 1 is i
+        pad = [(0, 0), (0, 0)]
+        pad[axis] = (reach[c], reach[c])
+        if cells[c]:
+            table = np.pad(table, pad, mode="wrap")
+        else:
+            table = np.pad(table, pad, mode="constant", constant_values=-1)
+    width = int(ext[0]) + 2 * int(reach[0])
+    site = (ij[:, 1] - lo[1] + reach[1]) * width + (ij[:, 0] - lo[0] + reach[0])
+    return table.ravel().astype(dtype), site, width
+
+
 def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0), with_offsets=False):
     """CSR pattern of the site pairs: row a holds every b with ij_b - ij_a among ``offsets``
     (taken modulo ``cells[c]`` along a periodic axis c, 0: not periodic), columns sorted.
@@ -242,22 +265,13 @@ def lattice_pattern(ij: np.ndarray, offsets: np.ndarray, cells=(0, 0), with_offs
     width, height = ext + 2 * reach
     if width * height > 8 * n + 4096:
         return None
-    table = np.full((ext[1], ext[0]), -1, dtype=np.int64)
-    table[ij[:, 1] - lo[1], ij[:, 0] - lo[0]] = np.arange(n)
-    if np.count_nonzero(table >= 0) != n:
+    small = np.int32 if max(n, n * len(offsets)) < 2**31 - 1 else np.int64
+    found = site_table(ij, lo, ext, reach, cells, small)
+    if found is None:
         return None
-    for axis, c in ((0, 1), (1, 0)):  # table axis 0 is j, axis 1 is i
-        pad = [(0, 0), (0, 0)]
-        pad[axis] = (reach[c], reach[c])
-        if cells[c]:
-            table = np.pad(table, pad, mode="wrap")
-        else:
-            table = np.pad(table, pad, mode="constant", constant_values=-1)
-    site = (ij[:, 1] - lo[1] + reach[1]) * width + (ij[:, 0] - lo[0] + reach[0])
+    flat, site, width = found
     shift = offsets[:, 1] * width + offsets[:, 0]
     order = np.argsort(shift, kind="stable")
-    small = np.int32 if max(n, n * len(offsets)) < 2**31 - 1 else np.int64
-    flat = table.ravel().astype(small)
     if not with_offsets:
         cand = flat[site[:, None] + shift[order][None, :]]
         cand.sort(axis=1)  # off-set sites (-1) first, then increasing particle index

@@ -256,19 +256,18 @@ def _near_lattice_pattern(x, radius):
     # the index table of ``lattice.lattice_pattern`` (walls all round: no periodic images),
     # read at site + offset with the candidates kept in an (n, offsets) array, so that the
     # distance filter runs before the sort and the pair vectors ride along with the pairs
+    from .lattice import site_table
+
     ij = ij.astype(np.int64)
     ext = ij.max(axis=0) + 1
     if ij.min() < 0 or int(ext[0]) * int(ext[1]) != n:
         return None
-    width = int(ext[0]) + 2 * m
     small = np.int32 if n * len(offsets) < 2**31 - 1 else np.int64
-    table = np.full((int(ext[1]) + 2 * m, width), -1, dtype=small)
-    table[ij[:, 1] + m, ij[:, 0] + m] = np.arange(n, dtype=small)
-    if np.count_nonzero(table >= 0) != n:  # two particles on one site
+    found = site_table(ij, (0, 0), ext, (m, m), dtype=small)
+    if found is None:  # two particles on one site
         return None
-    site = (ij[:, 1] + m) * width + (ij[:, 0] + m)
+    flat, site, width = found
     del ij
-    flat = table.ravel()
     bits = max(1, int(len(offsets) - 1).bit_length())
     key_t = np.int32 if (n << bits) < 2**31 - 1 else np.int64
     x0, x1 = x[:, 0].copy(), x[:, 1].copy()

@@ -85,6 +85,12 @@ class Scene:
         return 1.0 / (self.n + 1)
 
     @property
+    def on_lattice(self) -> bool:
+        """The particles are the lattice itself: jitter 0, whatever the arrangement (a
+        relaxed or jittered set of amplitude 0 is the lattice, bit for bit)."""
+        return self.arrangement == "lattice" or self.jitter == 0.0
+
+    @property
     def nu(self) -> float:
         return self.lid_speed / self.reynolds
 

@@ -179,7 +179,7 @@ def build(scene) -> Discretisation:
     ps = kind.particles(scene, k)
     h = scene.h_over_dx * ps.dx
     eta = scene.eta_over_h * h
-    on_lattice = scene.arrangement == "lattice" or scene.jitter == 0.0
+    on_lattice = scene.on_lattice
     if not on_lattice:
         ps = disordered(ps, scene, k, h)
     nl = op.neighbour_list(ps.x, k, h, period=ps.period)

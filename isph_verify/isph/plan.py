@@ -108,10 +108,8 @@ def steady_path(scene: Scene, periodic: bool) -> str:
     (sparse LU for ``solver = "direct"``, for ``auto`` as ``auto_solver.auto_solver`` says:
     up to 19 particles per side on the lattice, 40 off it; and for periodic sets other than
     the channel, whose FFT-x inverse ``periodic_inverse`` is)."""
-    # on the lattice as ``discretisation.build`` decides it
-    on_lattice = scene.arrangement == "lattice" or scene.jitter == 0.0
     if scene.solver == "direct" or (
-        scene.solver == "auto" and auto_solver(scene.n, on_lattice) == "direct"
+        scene.solver == "auto" and auto_solver(scene.n, scene.on_lattice) == "direct"
     ):
         return "direct"
     return "direct" if periodic and scene.scene != "channel" else "krylov"
