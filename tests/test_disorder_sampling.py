@@ -51,6 +51,31 @@ def test_tiles_reproduce_the_global_interpolant():
         assert abs(err_t - err_w) < 1e-6 * err_w + 1e-7, (n, err_t, err_w)
 
 
+def test_a_line_is_sampled_on_its_band():
+    """Points on one axis-parallel line are evaluated on the band of particles within
+    BAND_HALO spacings of it: the same bits for any subset of the line (two points or all),
+    and the global Clough-Tocher interpolant reproduced as the tiles reproduce it (measured
+    max difference on x = 0.5 and y = 0.37 at jitter 0.3: 2.4e-9 at N = 80, 9.2e-10 at N = 160,
+    as the tiles' within 2e-15, on a field of size 1; asserted < 1e-7 as for the tiles)."""
+    from scipy.interpolate import CloughTocher2DInterpolator
+    from scipy.spatial import Delaunay
+
+    s = np.linspace(0.0, 1.0, 101)
+    lines = [np.column_stack([np.full(101, 0.5), s]), np.column_stack([s, np.full(101, 0.37)])]
+    for n in (80, 160):
+        d = build(make_scene(arrangement="jittered", jitter=0.3, n=n))
+        x = d.ps.x[: d.nE]
+        f = sampling.scattered_interpolant(d.ps, _smooth(x))
+        whole = CloughTocher2DInterpolator(Delaunay(x), _smooth(x))
+        for line in lines:
+            got = f(line)
+            assert sampling._line_axis(line) is not None
+            assert np.array_equal(
+                sampling.scattered_interpolant(d.ps, _smooth(x))(line[3:5]), got[3:5]
+            )
+            assert np.abs(got - whole(line)).max() < 1e-7, n
+
+
 def test_periodic_set_is_sampled_by_minimum_images():
     """Channel (period 1 in x) at jitter 0.3, N = 100: points and their images one period away give
     the same values (to the rounding of the wrap, x + 1 - 1), points within a spacing of the

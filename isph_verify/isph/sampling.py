@@ -14,7 +14,8 @@ triangulations of the fluid and wall particles: piecewise cubic, C1, exact at th
 with gradients estimated by Nielson's (1983) minimum-curvature condition as in Renka & Cline
 (Rocky Mountain J. Math. 14, 1984). It is built per tile (``TILE`` spacings, with a halo of
 ``HALO``; ``scattered_interpolant``), so sampling two centrelines triangulates a band around
-them, not the whole set; it differs from the interpolant on the whole set by the truncation of
+them, not the whole set (points on one axis-parallel line, as the centrelines: a band around
+that line, ``BAND_HALO``); it differs from the interpolant on the whole set by the truncation of
 the gradient estimate at the halo's edge, measured 1.5e-9 to 8.4e-9 on a smooth field of size 1
 (N = 20..160, jitter 0.3) and 2.8e-10 to 5.3e-10 relative on the centrelines of the 400 x 400
 jittered (0.2) solution, the level at which the whole-set interpolant itself depends on the
@@ -172,6 +173,16 @@ def _images(ps, nE: int, band_spacings: float = PAD):
 # particles per unit length).
 TILE = 48
 HALO = 12
+# Points on one axis-parallel line (the centrelines, the histories' line) are sampled on a
+# band instead: the particles within BAND_HALO spacings of the line, its whole length, one
+# triangulation. Every point of a line is then BAND_HALO from the band's edge (in a tile only
+# the points at its edge are HALO from the halo's), hence 1.5 HALO. Measured on the
+# centrelines of the 400 x 400 jittered (0.2) solution against the global interpolant:
+# band max 4.2e-10 (u), 1.4e-9 (v), 5.6e-10 (p) relative to each field's maximum, tiles 1.7e-9,
+# 1.8e-9, 4.1e-8 (N = 100: band 5.3e-10, 1.0e-8, 1.7e-9; tiles 1.3e-9, 5.0e-9, 1.0e-8); half
+# the band of 12 spacings was 1.4e-7 (p, N = 100). 2 x 36 x 400 vertices for the two lines
+# instead of ~17 tiles of 72^2: the centreline record 0.95 -> 0.45 s (in one process, N = 400).
+BAND_HALO = 18
 
 
 class _Tiles:
@@ -180,12 +191,14 @@ class _Tiles:
     particle indices of its vertices (built on first use, cached on the set)."""
 
     def __init__(self, ps, nE: int):
-        pts, idx = _images(ps, nE, band_spacings=HALO + 2)  # the halo's reach and then some
+        # the halos' reach and then some
+        pts, idx = _images(ps, nE, band_spacings=max(HALO, BAND_HALO) + 2)
         order = np.argsort(pts[:, 0], kind="stable")
         self.pts, self.idx = pts[order], idx[order]
         self.xs = self.pts[:, 0]
         self.lo = ps.x[:nE].min(axis=0)
         self.size, self.halo = TILE * ps.dx, HALO * ps.dx
+        self.band_halo = BAND_HALO * ps.dx
         self.tri: dict = {}
 
     def of(self, pts: np.ndarray) -> np.ndarray:
@@ -209,6 +222,35 @@ class _Tiles:
             self.tri[key] = got
         return got
 
+    def band(self, axis: int, c: float):
+        """Delaunay triangulation of the particles (and periodic images) within the halo of
+        the line {x_axis = c}, whole length, and the particle each vertex is (cached)."""
+        key = ("band", axis, c)
+        got = self.tri.get(key)
+        if got is None:
+            from scipy.spatial import Delaunay
+
+            if axis == 0:  # the points are sorted by x: a slice
+                a = np.searchsorted(self.xs, c - self.band_halo, side="left")
+                b = np.searchsorted(self.xs, c + self.band_halo, side="right")
+                sel = np.arange(a, b)
+            else:
+                sel = np.flatnonzero(np.abs(self.pts[:, 1] - c) <= self.band_halo)
+            got = (Delaunay(self.pts[sel]), self.idx[sel])
+            self.tri[key] = got
+        return got
+
+
+def _line_axis(pts: np.ndarray) -> int | None:
+    """0 when (wrapped, clipped) points all share one x (a line x = c), 1 when they share one
+    y, else None; a single point is not a line."""
+    if len(pts) < 2:
+        return None
+    for axis in (0, 1):
+        if np.all(pts[:, axis] == pts[0, axis]):
+            return axis
+    return None
+
 
 def _tiles(ps, nE: int) -> _Tiles:
     cached = getattr(ps, "_tiles", None)
@@ -227,7 +269,9 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
     (m, 2) points (wrapped into a period, clipped to the unit square otherwise).
 
     Tiled (``TILE``, ``HALO``): a point is evaluated by the Clough-Tocher (or linear)
-    interpolant on the Delaunay triangulation of the particles of its tile and their halo. Away
+    interpolant on the Delaunay triangulation of the particles of its tile and their halo; a
+    request whose points all lie on one line x = c or y = c (``_line_axis``) by the interpolant
+    on the band of particles within ``BAND_HALO`` spacings of that line. Away
     from the halo's edge the triangles are those of the global triangulation (a Delaunay
     triangle is determined by its empty circumcircle, of size ~dx), up to Qhull's choice among
     cocircular points (the wall lattice); the estimated gradients differ from the
@@ -258,6 +302,20 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
                 pts[:, c] = np.clip(pts[:, c], 0.0, 1.0)
         if not ps.period:
             pts = np.clip(pts, 0.0, 1.0)
+        axis = _line_axis(pts)
+        if axis is not None:  # one axis-parallel line: its band (``_line_axis``)
+            key = ("band", axis, float(pts[0, axis]))
+            with one_blas_thread():
+                interp = built.get(key)
+                if interp is None:
+                    tri, idx = tiles.band(*key[1:])
+                    interp = built[key] = cls(tri, values_fw[idx])
+                out = interp(pts)
+            if np.isnan(out).any():
+                raise InputError(
+                    "points: outside the particle set's hull (no wall particles there)"
+                )
+            return out
         keys = tiles.of(pts)
         uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
         inverse = inverse.ravel()

@@ -54,8 +54,8 @@ class Solution:
         if self.d.on_lattice:
             vals = sampling.sample(self.d.ps, values, points)
         else:
-            # the scattered interpolant of these fields, built once (the centreline record
-            # samples two lines: at 400 x 400 its gradient estimation is 0.7 s per build)
+            # the scattered interpolant of these fields, built once (its triangulations and
+            # gradient estimates are cached per tile and per line band)
             if self.__dict__.get("_interpolant") is None:
                 sampling.check_finite(values)
                 self.__dict__["_interpolant"] = sampling.scattered_interpolant(self.d.ps, values)
