@@ -72,6 +72,9 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     args = build_parser(_command(argv)).parse_args(argv)
     try:
+        from .threads import available
+
+        available()  # a bad ISPH_VERIFY_THREADS is refused before any work
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"isph-verify {args.command}: error: {exc}", file=sys.stderr)

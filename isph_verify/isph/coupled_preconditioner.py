@@ -50,6 +50,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.fft import dctn, dstn, idctn, idstn
 
+from ..threads import fft_workers
 from .lattice_solvers import _largest_prime_factor
 
 SMOOTH = 13  # pocketfft's fast radices; a larger prime factor costs 4-6x (lattice_solvers)
@@ -143,9 +144,10 @@ def viscous_inverse_dst2(d):
     lam = _symbol(_cached_stencil(d, "V"), theta, "cc")
 
     def solve(f):
-        Z = dstn(f, type=2, axes=(-2, -1))
+        w = fft_workers(f.size)
+        Z = dstn(f, type=2, axes=(-2, -1), workers=w)
         Z /= lam  # in place; the inverse overwrites its input: no temporaries
-        return idstn(Z, type=2, axes=(-2, -1), overwrite_x=True)
+        return idstn(Z, type=2, axes=(-2, -1), overwrite_x=True, workers=w)
 
     return solve
 
@@ -181,9 +183,10 @@ def pressure_grid_solver(d, n_eq: int, inv_symbol: np.ndarray):
             G.ravel()[walls] = r[nF:n_eq]
         else:
             G.ravel()[flat] = r[:n_eq]
-        X = dctn(G, type=2, norm="ortho", overwrite_x=True)
+        w = fft_workers(M * M)
+        X = dctn(G, type=2, norm="ortho", overwrite_x=True, workers=w)
         X *= inv_symbol
-        X = idctn(X, type=2, norm="ortho", overwrite_x=True)
+        X = idctn(X, type=2, norm="ortho", overwrite_x=True, workers=w)
         if fluid_block:
             out[:nF] = X[1:-1, 1:-1].ravel()
             out[nF:n_eq] = X.ravel()[walls]

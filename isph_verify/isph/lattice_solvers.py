@@ -22,6 +22,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.fft import dctn, dstn, idctn, idstn
 
+from ..threads import fft_workers
+
 
 class NotDiagonal(Exception):
     """The matrix is not diagonalised by the transform (wider stencil, irregular closure)."""
@@ -69,10 +71,12 @@ class TransformSolver:
         g = np.empty(self.shape[0] * self.shape[1])
         g[self.flat] = b
         g = g.reshape(self.shape)
+        w = fft_workers(g.size)
         if self.kind == "dst":
-            x = idstn(dstn(g, type=1) / self.lam, type=1)
+            x = idstn(dstn(g, type=1, workers=w) / self.lam, type=1, workers=w)
         else:
-            x = idctn(dctn(g, type=2, norm="ortho") / self.lam, type=2, norm="ortho")
+            x = dctn(g, type=2, norm="ortho", workers=w) / self.lam
+            x = idctn(x, type=2, norm="ortho", workers=w)
         return x.ravel()[self.flat]
 
 
@@ -233,7 +237,8 @@ class EmbeddedDirichletInverse:
         lead = f.shape[:-2]
         F = np.zeros(lead + (m, m))
         F[..., o : o + n, o : o + n] = f
-        Y = dstn(F, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True)
+        workers = fft_workers(F.size)
+        Y = dstn(F, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True, workers=workers)
         Y *= self.Minv
         if self._lu is not None:
             # B^-1 f on Gamma: rows A (columns < w), then columns B (rows o .. o + n - 1)
@@ -254,6 +259,6 @@ class EmbeddedDirichletInverse:
             G += (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
             G *= self.Minv
             Y += G
-        return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True)[
+        return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True, workers=workers)[
             ..., o : o + n, o : o + n
         ]

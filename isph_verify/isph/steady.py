@@ -33,6 +33,7 @@ from scipy.fft import dstn, idstn
 
 from ..errors import NumericalError
 from ..resources import one_blas_thread
+from ..threads import both, fft_workers
 from .auto_solver import auto_solver
 from .discretisation import Discretisation
 from .lattice_solvers import EmbeddedDirichletInverse, needs_embedding
@@ -198,14 +199,17 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
         shape = r.shape
         R = r.reshape(N, N, -1) if r.ndim == 2 else r.reshape(N, N)
         lam_b = lam[:, :, None] if r.ndim == 2 else lam
-        return idstn(dstn(R, type=1, axes=(0, 1)) / lam_b, type=1, axes=(0, 1)).reshape(shape)
+        w = fft_workers(R.size)
+        Z = dstn(R, type=1, axes=(0, 1), workers=w) / lam_b
+        return idstn(Z, type=1, axes=(0, 1), workers=w).reshape(shape)
 
     def apply_stacked(z):
         """The same on stacked components (u then v, each fluid-ordered): the (k, N, N) view
         needs no transposed copies."""
-        Z = dstn(z.reshape(-1, N, N), type=1, axes=(1, 2))
+        w = fft_workers(z.size)
+        Z = dstn(z.reshape(-1, N, N), type=1, axes=(1, 2), workers=w)
         Z /= lam  # in place, and the inverse overwrites its input: no temporaries
-        return idstn(Z, type=1, axes=(1, 2), overwrite_x=True).ravel()
+        return idstn(Z, type=1, axes=(1, 2), overwrite_x=True, workers=w).ravel()
 
     apply.stacked = apply_stacked
     if not (d.on_lattice and reach == 1):
@@ -257,7 +261,8 @@ class SaddleOperator:
         self.Dx = self.Dy = None
         if d.Q is not None:
             self.Dx, self.Dy = _rows(d.DxF, n_eq), _rows(d.DyF, n_eq)
-        self.GT = sp.vstack([d.Gx @ self.T, d.Gy @ self.T], format="csr")
+        # GT = [Gx T; Gy T] as its two halves (``forces``: one product each, on two threads)
+        self.GxT, self.GyT = (sp.csr_matrix(G @ self.T) for G in (d.Gx, d.Gy))
         if self.T is ps_sys.T:
             # the pressure system's own matrix A = L[:n_eq] T: the same product, formed once
             # (a second copy was 0.1 GB and a sparse product at N = 1000)
@@ -273,7 +278,7 @@ class SaddleOperator:
         blocks costs seconds at 10^6 particles and saves nothing: the same rows, the same
         bits)."""
         nF, VFF = self.d.nF, self.d.VFF
-        return np.concatenate([VFF @ uv[:nF], VFF @ uv[nF:]])
+        return np.concatenate(both(lambda: VFF @ uv[:nF], lambda: VFF @ uv[nF:], nF))
 
     def ppe_rows(self, uv, gp, q):
         """D u - dt (L p - D G p) = D (u + dt G p) - dt L p on the equation rows."""
@@ -289,16 +294,21 @@ class SaddleOperator:
 
     def div(self, uv):
         """D u on the equation rows for stacked velocities (u then v)."""
-        d, nF = self.d, self.d.nF
+        d, nF, n_eq = self.d, self.d.nF, self.n_eq
         if self.Dx is None:
-            return d.fluid_product("Dx", uv[:nF], self.n_eq) + d.fluid_product(
-                "Dy", uv[nF:], self.n_eq
+            dx, dy = both(
+                lambda: d.fluid_product("Dx", uv[:nF], n_eq),
+                lambda: d.fluid_product("Dy", uv[nF:], n_eq),
+                n_eq,
             )
-        return self.Dx @ uv[:nF] + self.Dy @ uv[nF:]
+        else:
+            dx, dy = both(lambda: self.Dx @ uv[:nF], lambda: self.Dy @ uv[nF:], n_eq)
+        return dx + dy
 
     def forces(self, q):
         """G p on fluid rows (stacked), from the pressure-block vector."""
-        return self.GT @ q[: self.nq]
+        p = q[: self.nq]
+        return np.concatenate(both(lambda: self.GxT @ p, lambda: self.GyT @ p, self.d.nF))
 
     def pressure_rows(self, q, ppe):
         """Assemble the q-rows: PPE rows and the closure's coupling rows.

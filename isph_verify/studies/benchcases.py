@@ -173,6 +173,7 @@ def parallel_scaling():
         "OPENBLAS_NUM_THREADS": "1",
         "OMP_NUM_THREADS": "1",
         "MKL_NUM_THREADS": "1",
+        "ISPH_VERIFY_THREADS": "1",  # each copy one solver thread, as a --jobs 2 worker
     }
     rows = []
     for n in SCALING_SIZES:

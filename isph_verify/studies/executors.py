@@ -39,6 +39,22 @@ def force_single_thread_env() -> list[str]:
     return changed
 
 
+def threads_per_worker(workers: int) -> int:
+    """Solver threads (``isph_verify.threads``) for each of ``workers`` local workers: the
+    usable cores shared out, at least one (two workers on two cores: one each). They never
+    change a result's bits, only how its independent products are spread."""
+    from ..threads import MAX_THREADS, usable_cores
+
+    return max(1, min(MAX_THREADS, usable_cores() // max(1, workers)))
+
+
+def _set_worker_threads(count: int) -> None:
+    """Worker initialiser: this worker's solver threads (before any solve reads them)."""
+    from ..threads import ENV
+
+    os.environ[ENV] = str(count)
+
+
 def physical_memory_gb() -> float | None:
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 1e9
@@ -150,7 +166,12 @@ class Processes:
     def _new_pool(self):
         if self._pool is not None:
             self._pool.shutdown(wait=False, cancel_futures=True)
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=self._ctx)
+        self._pool = ProcessPoolExecutor(
+            self.workers,
+            mp_context=self._ctx,
+            initializer=_set_worker_threads,
+            initargs=(threads_per_worker(self.workers),),
+        )
 
     def memory_limit_gb(self) -> float | None:
         total = physical_memory_gb()
@@ -236,6 +257,11 @@ class Dask:
         else:
             force_single_thread_env()
             env = {f"distributed.nanny.pre-spawn-environ.{v}": "1" for v in THREAD_VARS}
+            from ..threads import ENV
+
+            # (n_workers None: Dask starts one worker per core)
+            per = threads_per_worker(n_workers) if n_workers else 1
+            env[f"distributed.nanny.pre-spawn-environ.{ENV}"] = str(per)
             import logging
 
             with dask.config.set(env):
