@@ -150,30 +150,6 @@ def check_memory(scene: Scene, args, what: str = "memory") -> None:
     )
 
 
-# fluid particles per side from which the transforms get threads: pocketfft's threads paid
-# off on the 1000 x 1000 grid (a (2, 1000, 1000) DST-I 42 -> 35 ms with the other core busy)
-# and not on the 404 x 404 one of N = 400 (4.3 and 4.2 ms)
-FFT_THREADS_FROM_N = 600
-
-
-def fft_workers(n_side: int) -> int:
-    """Threads for the sine transforms of a ``run`` command of ``n_side`` particles per side:
-    the cores this process may use on large grids, else 1.
-
-    Only the command's own process: study executors call ``solve`` directly and keep one
-    thread per case (issue 12). pocketfft splits a multi-dimensional transform into
-    independent 1-D lines over its threads, so the results are the same bits (tested)."""
-    import os
-
-    if n_side < FFT_THREADS_FROM_N:
-        return 1
-
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # no affinity API (macOS, Windows)
-        return max(1, os.cpu_count() or 1)
-
-
 def _outputs(out):
     """The result JSON and the NPZ beside it, both validated before any work."""
     out = validate_output(out, ".json")
@@ -194,25 +170,23 @@ def run(args) -> int:
     check_memory(scene, args)
     from concurrent.futures import Future, ThreadPoolExecutor
 
-    from scipy.fft import set_workers
-
     # A worker thread forms what does not need the solution while the solve runs on this
     # one: the provenance (git, package versions) and the NPZ's first members (positions,
     # kinds, lattice indices; zlib releases the GIL), then the rest of the NPZ while the
     # record (centreline sampling) is formed. The same record and arrays as one after the
     # other (tested).
+    # (the solve's own second thread and its transforms' workers: ``isph_verify.threads``)
     with ThreadPoolExecutor(1) as pool:
-        with set_workers(fft_workers(scene.n)):
-            discretisation = discretise(scene)
-            prov = pool.submit(provenance)
-            solved: Future = Future()
-            static = static_fields(discretisation[0])
-            compressing = pool.submit(npz_bytes_streamed, static, solved)
-            try:
-                sol = solve(scene, discretisation)
-            except BaseException as exc:
-                solved.set_exception(exc)  # the worker stops instead of waiting for fields
-                raise
+        discretisation = discretise(scene)
+        prov = pool.submit(provenance)
+        solved: Future = Future()
+        static = static_fields(discretisation[0])
+        compressing = pool.submit(npz_bytes_streamed, static, solved)
+        try:
+            sol = solve(scene, discretisation)
+        except BaseException as exc:
+            solved.set_exception(exc)  # the worker stops instead of waiting for fields
+            raise
         del discretisation
         fields = particle_fields(sol)
         solved.set_result({k: v for k, v in fields.items() if k not in static})

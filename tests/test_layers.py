@@ -65,6 +65,7 @@ LAYERS = [
     ("isph_verify.fields", 0),
     ("isph_verify.reference_data", 0),
     ("isph_verify.resources", 0),
+    ("isph_verify.threads", 0),
     ("isph_verify.vtk", 0),
     ("isph_verify.progress", 0),
 ]
