@@ -141,3 +141,23 @@ def test_direct_solve_ordering(keys, ordering):
     else:
         for a, b in ((res.u, u_ref), (res.p, p_ref)):
             assert np.abs(a - b).max() <= 1e-12 * np.abs(b).max()
+
+
+@pytest.mark.parametrize(
+    "solver, kw",
+    [
+        ("direct", {}),
+        ("krylov", {}),  # the Schur path
+        ("krylov", {"h_over_dx": 1.2}),  # the coupled path
+        ("krylov", {"arrangement": "jittered", "jitter": 0.2}),  # bordered, off the lattice
+    ],
+)
+def test_a_problem_without_forcing_has_the_zero_solution_and_residual(solver, kw):
+    """Walls at rest and no body force (the Python API allows it: ``d.u_b`` is assignable):
+    the right-hand side is exactly zero, the solution zero and its relative residual reported
+    as 0, not 0 / 0 = NaN (which every check would refuse)."""
+    d, system, _ = discretise(make_scene(n=24, **kw))
+    d.u_b = np.zeros_like(d.u_b)
+    res = steady.solve_steady(d, system, solver=solver)
+    assert res.residual == 0.0
+    assert not np.any(res.u) and not np.any(res.p)

@@ -395,6 +395,14 @@ def _gmres(A, b, M, rtol, what, restart=200):
     return z, len(history)
 
 
+def relative_residual(r: np.ndarray, b: np.ndarray) -> float:
+    """|r| / |b|, and |r| itself for b = 0 (a problem with no forcing: its solution is zero,
+    which GMRES returns at once, so the residual is 0 instead of 0 / 0)."""
+    nb = float(np.linalg.norm(b))
+    nr = float(np.linalg.norm(r))
+    return nr / nb if nb > 0.0 else nr
+
+
 def _schur_diagonal(op: SaddleOperator) -> np.ndarray:
     """S_hat = 1 + |diag(dt L T)| ~ diagonal of the pressure Schur complement (its projection
     part D V^-1 G is near the identity; the stabilisation -dt (L - D G) is O(1) on grid-scale
@@ -430,7 +438,7 @@ def solve_schur(d: Discretisation, ps_sys: PressureSystem, rtol: float, inverse=
     A = spla.LinearOperator((op.nz, op.nz), matvec=S, dtype=float)
     P = spla.LinearOperator((op.nz, op.nz), matvec=lambda r: r / shat, dtype=float)
     q, its = _gmres(A, rhs, P, rtol, "pressure Schur complement")
-    res = np.linalg.norm(S(q) - rhs) / np.linalg.norm(rhs)
+    res = relative_residual(S(q) - rhs, rhs)
     uv = Vinv(op.forces(q)) + u_forced  # the constant is in G's null space
     return uv.reshape(2, -1).T, _gauge(op, q), float(res), its
 
@@ -508,7 +516,7 @@ def solve_coupled(d: Discretisation, ps_sys: PressureSystem, rtol: float, y=None
         "coupled steady system",
         restart=restart,
     )
-    res = np.linalg.norm(K(z) - b) / np.linalg.norm(b)
+    res = relative_residual(K(z) - b, b)
     return z[:m].reshape(2, nF).T, _gauge(op, z[m : m + nq]), float(res), its
 
 
@@ -548,7 +556,7 @@ def solve_steady(
         t1 = time.perf_counter()
         z = spla.spsolve(S.K.tocsc(), S.rhs, permc_spec=direct_ordering(d))
         u, p = _unpack(d, S, z)
-        res = float(np.linalg.norm(S.K @ z - S.rhs) / np.linalg.norm(S.rhs))
+        res = relative_residual(S.K @ z - S.rhs, S.rhs)
         its, name = 0, "direct"
     else:
         t1 = t0
