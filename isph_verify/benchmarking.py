@@ -160,6 +160,8 @@ def _run_cli_case(c: Case, root: Path, timeout: float, rates: dict | None) -> di
             return {"case": c.name, "error": err.strip().splitlines()[-1:] or ["failed"]}
         output = json.loads(Path(out_path).read_text()) if Path(out_path).exists() else {}
     rec = {"command": " ".join(c.argv), "wall_s": wall, "peak_rss_gb": peak}
+    if rates is not None and "first_touch_us_per_page" in rates:
+        rec["first_touch_s"] = peak * 2**30 / 4096 * rates["first_touch_us_per_page"] * 1e-6
     if c.limit is not None and rates is not None:
         rec["limit"] = c.limit(output, rates)
         rec["wall_over_limit"] = wall / rec["limit"]["limit_s"]
@@ -192,10 +194,21 @@ def machine_rates(root: Path | None = None) -> dict:
     that stay in cache), the 2-D DST-I rate at a length that
     factors well (flops counted as 2.5 L log2 L per real FFT of length L = 2 (N + 1)), and
     the whole-process time of importing what the solver needs (numpy, scipy.sparse.linalg,
-    scipy.fft, scipy.spatial) and of numpy + scipy alone."""
+    scipy.fft, scipy.spatial) and of numpy + scipy alone, and the cost of a fresh process's
+    first touch of memory per 4 KiB page (200 MB; ``retouch``: the same again after freeing
+    it). On a virtual machine whose host takes freed memory back (a balloon's free-page
+    reporting) the first is measured at 6-9 us against 0.3 us: up to 2.2 s per GB of a
+    process's peak that no algorithm sees, and the cause of most of the run-to-run scatter
+    of whole-process times (it depends on how recently memory was freed). Each whole-process
+    case records ``first_touch_s``, that cost for its whole peak (an upper bound)."""
     code = (
         "import time, json, numpy as np\n"
         "from scipy.fft import dstn\n"
+        # first touch of 200 MB by a fresh process, then the same again after freeing it
+        "t = time.perf_counter(); f = np.ones(25 * 10**6); cold = time.perf_counter() - t\n"
+        "del f\n"
+        "t = time.perf_counter(); f = np.ones(25 * 10**6); warm = time.perf_counter() - t\n"
+        "del f\n"
         "a = np.random.rand(8 * 2**20); b = a.copy(); c = np.empty_like(a)\n"
         "ts = []\n"
         "for _ in range(5):\n"
@@ -210,8 +223,11 @@ def machine_rates(root: Path | None = None) -> dict:
         "    t = time.perf_counter(); dstn(X, type=1, axes=(0, 1))\n"
         "    ts.append(time.perf_counter() - t)\n"
         "L = 1024; fl = 2 * 2 * 511 * 2.5 * L * np.log2(L)\n"
+        "pages = 2e8 / 4096\n"
         "print(json.dumps({'bandwidth_gb_s': bw / 1e9, 'cache_bandwidth_gb_s': bwc / 1e9,\n"
-        "                  'dst_gflops': fl / min(ts) / 1e9}))\n"
+        "                  'dst_gflops': fl / min(ts) / 1e9,\n"
+        "                  'first_touch_us_per_page': cold / pages * 1e6,\n"
+        "                  'retouch_us_per_page': warm / pages * 1e6}))\n"
     )
     root = Path(root or PACKAGE_ROOT)
     _, out, _, _, _ = _run_measured([sys.executable, "-c", code], root, None, 300)

@@ -2,6 +2,7 @@
 git revision (never a timing assertion: only structure, verdict logic and arithmetic)."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -94,6 +95,9 @@ def test_compare_runs_both_revisions_and_writes_the_ratio(tmp_path):
     assert row["ratio"] == pytest.approx(row["this"]["wall_s"] / row["other"]["wall_s"])
     assert len(rec["rev_sha"]) == 40
     assert rec["rates"]["bandwidth_gb_s"] > 0
+    # touching fresh memory is a page fault per page, never free (0.3-9 us measured)
+    touch = rec["rates"]["first_touch_us_per_page"], rec["rates"]["retouch_us_per_page"]
+    assert all(math.isfinite(t) and t > 0 for t in touch)
 
 
 def test_timeout_kills_the_whole_process_group(tmp_path):
