@@ -196,11 +196,13 @@ def machine_rates(root: Path | None = None) -> dict:
     the whole-process time of importing what the solver needs (numpy, scipy.sparse.linalg,
     scipy.fft, scipy.spatial) and of numpy + scipy alone, and the cost of a fresh process's
     first touch of memory per 4 KiB page (200 MB; ``retouch``: the same again after freeing
-    it). On a virtual machine whose host takes freed memory back (a balloon's free-page
-    reporting) the first is measured at 6-9 us against 0.3 us: up to 2.2 s per GB of a
-    process's peak that no algorithm sees, and the cause of most of the run-to-run scatter
-    of whole-process times (it depends on how recently memory was freed). Each whole-process
-    case records ``first_touch_s``, that cost for its whole peak (an upper bound)."""
+    it). On a virtual machine whose host takes freed memory back the first is measured at
+    6-9 us against 0.3 us a page (and 0.3 us again when a process starts right after
+    another one freed its memory): up to 2.2 s per GB of a process's peak. Each
+    whole-process case records ``first_touch_s``, that cost for its whole peak, an upper
+    bound: the kernel batches faults (populating 250 MB at once took 2 us a page), and
+    prefaulting 250 MB on the second core during ``run``'s imports did not shorten
+    ``run --n 400`` (four interleaved pairs), so it is not what the case waits for."""
     code = (
         "import time, json, numpy as np\n"
         "from scipy.fft import dstn\n"
