@@ -28,6 +28,16 @@ MIN_ROWS = 40_000  # rows of a product (or grid points of a transform) worth a h
 _pool = None
 
 
+def _forget_pool() -> None:
+    """In a forked child: the parent's pool thread does not exist there, so start afresh."""
+    global _pool
+    _pool = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
 def available() -> int:
     """Threads one solve may use: ``ENV`` if set (1..64), else min(2, usable cores)."""
     text = os.environ.get(ENV)

@@ -73,3 +73,27 @@ def test_workers_share_the_cores(monkeypatch):
     assert threads.available() == threads.MAX_THREADS
     monkeypatch.setenv(threads.ENV, "1")
     assert threads.available() == 1
+
+
+def test_a_forked_child_gets_its_own_pool(monkeypatch):
+    """After a fork the parent's pool thread is gone in the child: ``both`` there must not
+    wait on it forever (the child exits 0 within the timeout, with the right results)."""
+    import multiprocessing as mp
+
+    monkeypatch.setenv(threads.ENV, "2")
+    assert threads.both(lambda: 1, lambda: 2, threads.MIN_ROWS) == (1, 2)  # pool started
+    ctx = mp.get_context("fork")
+    proc = ctx.Process(target=_child_both)
+    proc.start()
+    proc.join(60)
+    alive = proc.is_alive()
+    if alive:
+        proc.kill()
+    assert not alive and proc.exitcode == 0
+
+
+def _child_both():
+    import sys
+
+    ok = threads.both(lambda: 3, lambda: 4, threads.MIN_ROWS) == (3, 4)
+    sys.exit(0 if ok else 1)
