@@ -17,10 +17,10 @@ with gradients estimated by Nielson's (1983) minimum-curvature condition as in R
 them, not the whole set (points on one axis-parallel line, as the centrelines: a band around
 that line, ``BAND_HALO``); it differs from the interpolant on the whole set by the truncation of
 the gradient estimate at the halo's edge, measured 1.5e-9 to 8.4e-9 on a smooth field of size 1
-(N = 20..160, jitter 0.3) and 2.8e-10 to 5.3e-10 relative on the centrelines of the 400 x 400
-jittered (0.2) solution, the level at which the whole-set interpolant itself depends on the
-order of its vertices. On a smooth field at jitter 0.3 its maximum error falls from 8.4e-3 to
-6.0e-4 from N = 20 to 80 (order 1.9, tests/test_disorder_solver.py) and to 1.3e-4 at
+(N = 20..160, jitter 0.3) and 4.2e-10 to 1.4e-9 relative on the centrelines (bands) of
+the 400 x 400 jittered (0.2) solution, the level at which the whole-set interpolant itself
+depends on the order of its vertices. On a smooth field at jitter 0.3 its maximum error falls
+from 8.4e-3 to 6.0e-4 from N = 20 to 80 (order 1.9, tests/test_disorder_solver.py) and to 1.3e-4 at
 N = 160, below the SPH solution error (O(dx) against the FEM). It
 is chosen over an SPH or MLS interpolant because it reproduces the particle values exactly
 (as the lattice spline does), so sampling adds no smoothing of its own; the walls span the
@@ -278,9 +278,11 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
     global ones by the truncation of Nielson's minimum-curvature condition at the halo's edge
     (scipy solves it iteratively to tol 1e-6 in either case): measured max difference from the
     global interpolant on the centrelines of the 400 x 400 jittered (0.2) solution at TILE = 48,
-    HALO = 12: 4.8e-10 (u), 2.8e-10 (v), 5.3e-10 (p) relative to each field's maximum (TILE = 32,
-    HALO = 8: 6e-8 to 4e-7; HALO = 4: 2e-5 to 8e-5). Exact at the particles (each is a vertex of its
-    own tile's triangulation), walls on the boundary keep every clipped point inside a tile's hull.
+    HALO = 12: 4.8e-10 (u), 2.8e-10 (v), 5.3e-10 (p) relative to each field's maximum (fourth
+    pass; 1.7e-9, 1.8e-9, 4.1e-8 for the sixth pass's solution, whose lines take the band:
+    4.2e-10, 1.4e-9, 5.6e-10) (TILE = 32, HALO = 8: 6e-8 to 4e-7; HALO = 4: 2e-5 to 8e-5).
+    Exact at the particles (each is a vertex of its own tile's triangulation), walls on the
+    boundary keep every clipped point inside a tile's hull.
     Triangulations are cached on the set, interpolants per tile in the returned function (the
     same values at several point sets: the same bits as one call per point set)."""
     from scipy.interpolate import CloughTocher2DInterpolator, LinearNDInterpolator
@@ -293,6 +295,14 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
     lo = ps.x[:nE].min(axis=0)
     built: dict = {}
 
+    def interpolant(key: tuple):
+        """The interpolant of tile ``key`` or of the band ("band", axis, c), built once."""
+        got = built.get(key)
+        if got is None:
+            tri, idx = tiles.band(*key[1:]) if key[0] == "band" else tiles.triangulation(key)
+            got = built[key] = cls(tri, values_fw[idx])
+        return got
+
     def evaluate(points):
         pts = np.array(points, dtype=float)
         for c, length in enumerate(ps.period or ()):
@@ -303,35 +313,21 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
         if not ps.period:
             pts = np.clip(pts, 0.0, 1.0)
         axis = _line_axis(pts)
-        if axis is not None:  # one axis-parallel line: its band (``_line_axis``)
-            key = ("band", axis, float(pts[0, axis]))
-            with one_blas_thread():
-                interp = built.get(key)
-                if interp is None:
-                    tri, idx = tiles.band(*key[1:])
-                    interp = built[key] = cls(tri, values_fw[idx])
-                out = interp(pts)
-            if np.isnan(out).any():
-                raise InputError(
-                    "points: outside the particle set's hull (no wall particles there)"
-                )
-            return out
-        keys = tiles.of(pts)
-        uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
-        inverse = inverse.ravel()
-        out = np.empty((len(pts),) + values_fw.shape[1:])
         # one BLAS thread: the barycentric transforms of a tile's simplices are one 2 x 2 LAPACK
         # factorisation each, and with OpenBLAS's threads each costs a thread hand-off
         # (measured in-process at 400 x 400 jittered: the two centrelines 6.8 s with two
         # threads, 1.0 s with one; the CLI already runs on one)
         with one_blas_thread():
-            for t, key in enumerate(map(tuple, uniq.tolist())):  # tiles, not particles
-                interp = built.get(key)
-                if interp is None:
-                    tri, idx = tiles.triangulation(key)
-                    interp = built[key] = cls(tri, values_fw[idx])
-                at = inverse == t
-                out[at] = interp(pts[at])
+            if axis is not None:  # one axis-parallel line: its band
+                out = interpolant(("band", axis, float(pts[0, axis])))(pts)
+            else:
+                keys = tiles.of(pts)
+                uniq, inverse = np.unique(keys, axis=0, return_inverse=True)
+                inverse = inverse.ravel()
+                out = np.empty((len(pts),) + values_fw.shape[1:])
+                for t, key in enumerate(map(tuple, uniq.tolist())):  # tiles, not particles
+                    at = inverse == t
+                    out[at] = interpolant(key)(pts[at])
         if np.isnan(out).any():  # outside the hull: cannot happen with walls on the boundary
             raise InputError("points: outside the particle set's hull (no wall particles there)")
         return out
