@@ -16,6 +16,7 @@ from isph_verify.studies.executors import threads_per_worker
     [
         {"n": 200},  # the Schur path: embedded DST-I inverse (201 = 3 x 67), split products
         {"n": 200, "arrangement": "jittered", "jitter": 0.2, "seed": 4},  # coupled, DST-II
+        {"n": 200, "wall_velocity": "mirror"},  # a closure: the divergence's formed blocks
     ],
 )
 def test_two_threads_give_the_same_bits(monkeypatch, kw):
