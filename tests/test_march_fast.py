@@ -31,7 +31,15 @@ def _blocks(d, system):
         (dict(n=12, arrangement="jittered", jitter=0.2), False),  # off the lattice: CSR
     ],
 )
-def test_banded_products_are_the_csr_products_bit_for_bit(params, diagonals):
+@pytest.mark.parametrize("kernels", ["private", "public"])
+def test_banded_products_are_the_csr_products_bit_for_bit(params, diagonals, kernels, monkeypatch):
+    """With scipy's private y += A x kernels, and with the public products a scipy without
+    them falls back to: the same bits either way."""
+    import isph_verify.isph.banded as bm
+
+    if kernels == "public":
+        monkeypatch.setattr(bm, "dia_matvec", None)
+        monkeypatch.setattr(bm, "csr_matvec", None)
     d, system, _ = discretise(make_scene(mode="march", **params))
     rng = np.random.default_rng(0)
     for M, rows, cols in _blocks(d, system):

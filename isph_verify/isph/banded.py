@@ -14,7 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse._sparsetools import csr_matvec, dia_matvec  # y += A x, no allocation
+
+try:  # y += A x into a given array, no allocation: scipy's compiled kernels (private API)
+    from scipy.sparse._sparsetools import csr_matvec, dia_matvec
+except ImportError:  # a scipy without them: the public products (one allocation each)
+    csr_matvec = dia_matvec = None
 
 # diagonals are worth it while the padded storage stays close to the entries it replaces
 MAX_FILL = 1.5
@@ -45,6 +49,8 @@ class BandedMatrix:
             if not (out.flags.c_contiguous and out.dtype == np.float64):
                 raise ValueError("banded: out must be a contiguous float64 array")
             y = out
+        if dia_matvec is None or csr_matvec is None:
+            return self._public_matvec(x, y)
         if self.band is None:
             y.fill(0.0)
         else:
@@ -58,6 +64,18 @@ class BandedMatrix:
         r = self.rest
         if r.nnz:
             csr_matvec(r.shape[0], r.shape[1], r.indptr, r.indices, r.data, x, y)
+        return y
+
+    def _public_matvec(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The same product by scipy's public ones: a row is either a band row or a rest row,
+        so each sum is still formed by one kernel in the CSR order (the same values; tested
+        against the private kernels)."""
+        y.fill(0.0)
+        if self.band is not None:  # the block's rows and columns: the first m and n
+            m, n = self.band.shape
+            y[:m] = self.band @ x[:n]
+        if self.rest.nnz:
+            y += self.rest @ x
         return y
 
     def __matmul__(self, x: np.ndarray) -> np.ndarray:
