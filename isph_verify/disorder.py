@@ -257,13 +257,8 @@ def _list_nearest(nl, sel):
     not periodic) or when a particle has no neighbour in its support."""
     if nl.periodic:
         return None
-    if nl.on_lattice and nl.offset is not None:
-        r_k = np.asarray(nl.offset_r, dtype=float).copy()
-        r_k[r_k == 0.0] = np.inf  # the self pair (the only zero offset)
-        r = r_k[nl.offset]
-    else:
-        r = np.array(nl.r, dtype=float)
-        r[nl.diag] = np.inf
+    r = np.array(nl.r, dtype=float)  # on the lattice its offset's distance, gathered
+    r[nl.diag] = np.inf
     # every row holds its self pair (``diag``), so no row is empty for reduceat
     nearest = np.minimum.reduceat(r, nl.indptr[:-1])[sel]
     return nearest if np.isfinite(nearest).all() else None

@@ -49,7 +49,13 @@ def available() -> int:
         if not 1 <= value <= 64:
             raise InputError(f"{ENV}: expected an integer in 1..64, got {text!r}")
         return min(value, MAX_THREADS)
-    return max(1, min(MAX_THREADS, usable_cores()))
+    return per_worker(1)
+
+
+def per_worker(workers: int) -> int:
+    """Threads for each of ``workers`` processes on this machine: the usable cores shared
+    out, at least one, at most ``MAX_THREADS`` (two workers on two cores: one each)."""
+    return max(1, min(MAX_THREADS, usable_cores() // max(1, workers)))
 
 
 def usable_cores() -> int:
@@ -84,4 +90,4 @@ def both(f, g, size: int):
 
 def fft_workers(size: int) -> int:
     """``workers`` for a scipy.fft transform of ``size`` grid points."""
-    return available() if size >= MIN_ROWS else 1
+    return MAX_THREADS if parallel(size) else 1

@@ -206,39 +206,32 @@ class _Tiles:
         return np.floor((pts - self.lo) / self.size).astype(np.int64)
 
     def triangulation(self, key: tuple):
-        """Delaunay triangulation of the particles within the halo of tile ``key`` and the
-        particle each vertex is (scipy.spatial.Delaunay, Qhull)."""
+        """Delaunay triangulation (scipy.spatial.Delaunay, Qhull) of the particles of ``key``
+        and the particle each vertex is, cached: a tile's particles within its halo, or for
+        ("band", axis, c) those within ``BAND_HALO`` of the line x_axis = c, whole length."""
         got = self.tri.get(key)
         if got is None:
             from scipy.spatial import Delaunay
 
-            box_lo = self.lo + np.asarray(key) * self.size - self.halo
-            box_hi = box_lo + self.size + 2 * self.halo
-            a = np.searchsorted(self.xs, box_lo[0], side="left")
-            b = np.searchsorted(self.xs, box_hi[0], side="right")
-            y = self.pts[a:b, 1]
-            sel = a + np.flatnonzero((y >= box_lo[1]) & (y <= box_hi[1]))
+            sel = self._band(*key[1:]) if key[0] == "band" else self._tile(key)
             got = (Delaunay(self.pts[sel]), self.idx[sel])
             self.tri[key] = got
         return got
 
-    def band(self, axis: int, c: float):
-        """Delaunay triangulation of the particles (and periodic images) within the halo of
-        the line {x_axis = c}, whole length, and the particle each vertex is (cached)."""
-        key = ("band", axis, c)
-        got = self.tri.get(key)
-        if got is None:
-            from scipy.spatial import Delaunay
+    def _tile(self, key: tuple) -> np.ndarray:
+        box_lo = self.lo + np.asarray(key) * self.size - self.halo
+        box_hi = box_lo + self.size + 2 * self.halo
+        a = np.searchsorted(self.xs, box_lo[0], side="left")
+        b = np.searchsorted(self.xs, box_hi[0], side="right")
+        y = self.pts[a:b, 1]
+        return a + np.flatnonzero((y >= box_lo[1]) & (y <= box_hi[1]))
 
-            if axis == 0:  # the points are sorted by x: a slice
-                a = np.searchsorted(self.xs, c - self.band_halo, side="left")
-                b = np.searchsorted(self.xs, c + self.band_halo, side="right")
-                sel = np.arange(a, b)
-            else:
-                sel = np.flatnonzero(np.abs(self.pts[:, 1] - c) <= self.band_halo)
-            got = (Delaunay(self.pts[sel]), self.idx[sel])
-            self.tri[key] = got
-        return got
+    def _band(self, axis: int, c: float) -> np.ndarray:
+        if axis == 0:  # the points are sorted by x: a slice
+            a = np.searchsorted(self.xs, c - self.band_halo, side="left")
+            b = np.searchsorted(self.xs, c + self.band_halo, side="right")
+            return np.arange(a, b)
+        return np.flatnonzero(np.abs(self.pts[:, 1] - c) <= self.band_halo)
 
 
 def _line_axis(pts: np.ndarray) -> int | None:
@@ -299,7 +292,7 @@ def scattered_interpolant(ps, values_fw: np.ndarray, method: str = "cubic"):
         """The interpolant of tile ``key`` or of the band ("band", axis, c), built once."""
         got = built.get(key)
         if got is None:
-            tri, idx = tiles.band(*key[1:]) if key[0] == "band" else tiles.triangulation(key)
+            tri, idx = tiles.triangulation(key)
             got = built[key] = cls(tri, values_fw[idx])
         return got
 

@@ -40,12 +40,11 @@ def force_single_thread_env() -> list[str]:
 
 
 def threads_per_worker(workers: int) -> int:
-    """Solver threads (``isph_verify.threads``) for each of ``workers`` local workers: the
-    usable cores shared out, at least one (two workers on two cores: one each). They never
-    change a result's bits, only how its independent products are spread."""
-    from ..threads import MAX_THREADS, usable_cores
+    """Solver threads for each of ``workers`` local workers (``threads.per_worker``). They
+    never change a result's bits, only how a case's independent products are spread."""
+    from ..threads import per_worker
 
-    return max(1, min(MAX_THREADS, usable_cores() // max(1, workers)))
+    return per_worker(workers)
 
 
 def _set_worker_threads(count: int) -> None:
