@@ -51,6 +51,8 @@ def _fmt(rec: dict) -> str:
     verdict = "ok" if rec["meets_target"] else "MISSED"
     lim = rec.get("limit")
     lim_s = f"limit {lim['limit_s']:6.2f} s ({rec['wall_over_limit']:4.1f}x)" if lim else ""
+    if lim and "floor_s" in lim:  # the measured floor of the algorithm (benchcases)
+        lim_s += f" floor {lim['floor_s']:.2f} s"
     rel = rec.get("target_rel")
     rel_s = f" {rec['wall_s'] / rel['base_s']:.2f}x {rel['of']}" if rel else ""
     return f"{rec['wall_s']:8.2f} s {rec['peak_rss_gb']:6.2f} GB  {lim_s:28s} {verdict}{rel_s}"

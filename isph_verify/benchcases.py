@@ -215,13 +215,20 @@ def _march_limit(out: dict, rates: dict) -> dict:
     # per step: V (u and v), G (2), D (2), the PPE right-hand side; one transform solve of
     # the PPE (forward + inverse) and the state vectors read and written
     per_step = 7 * pairs * 12 + 10 * nf * 8
-    return _limit(
+    lim = _limit(
         rates,
         2 * pairs * 96 + steps * per_step,
         steps * 2 * _dst_flops(n),
         {"steps": steps, "model": "explicit march, transform PPE solve"},
         per_iteration=per_step,
     )
+    pair = rates.get("dct_pair_102_us")
+    if pair is not None and n == 100 and steps:
+        # the floor of this march at its own grid length (102 = 2 3 17, not a smooth length):
+        # the imports and one measured DCT-II pair per step, every product and update free
+        lim["ppe_transforms_s"] = steps * pair * 1e-6
+        lim["floor_s"] = rates["import_solver_stack_s"] + lim["ppe_transforms_s"]
+    return lim
 
 
 def _fem_limit(out: dict, rates: dict) -> dict:

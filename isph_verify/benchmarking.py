@@ -192,7 +192,9 @@ def machine_rates(root: Path | None = None) -> dict:
     """Rates of this machine for the limit estimates, measured in a fresh process: memory
     bandwidth (streaming c = a + b over 3 x 64 MB; over 3 x 1 MB, repeated, for working sets
     that stay in cache), the 2-D DST-I rate at a length that
-    factors well (flops counted as 2.5 L log2 L per real FFT of length L = 2 (N + 1)), and
+    factors well (flops counted as 2.5 L log2 L per real FFT of length L = 2 (N + 1)), the
+    median time of the march's PPE transform pair at n = 100 (a 2-D DCT-II and its inverse
+    on the 102 x 102 grid of fluid and wall particles, ``dct_pair_102_us``), and
     the whole-process time of importing what the solver needs (numpy, scipy.sparse.linalg,
     scipy.fft, scipy.spatial) and of numpy + scipy alone, and the cost of a fresh process's
     first touch of memory per 4 KiB page (200 MB; ``retouch``: the same again after freeing
@@ -225,11 +227,20 @@ def machine_rates(root: Path | None = None) -> dict:
         "    t = time.perf_counter(); dstn(X, type=1, axes=(0, 1))\n"
         "    ts.append(time.perf_counter() - t)\n"
         "L = 1024; fl = 2 * 2 * 511 * 2.5 * L * np.log2(L)\n"
+        # the march's PPE solve at n = 100: a DCT-II pair of its 102 x 102 grid (102 = 2 3 17)
+        "from scipy.fft import dctn, idctn\n"
+        "P = np.random.rand(102, 102); tp = []\n"
+        "for _ in range(300):\n"
+        "    t = time.perf_counter()\n"
+        "    idctn(dctn(P, type=2, norm='ortho', axes=(1, 0)), type=2, norm='ortho', axes=(1, 0))\n"
+        "    tp.append(time.perf_counter() - t)\n"
+        "pair = float(np.median(tp))\n"
         "pages = 2e8 / 4096\n"
         "print(json.dumps({'bandwidth_gb_s': bw / 1e9, 'cache_bandwidth_gb_s': bwc / 1e9,\n"
         "                  'dst_gflops': fl / min(ts) / 1e9,\n"
         "                  'first_touch_us_per_page': cold / pages * 1e6,\n"
-        "                  'retouch_us_per_page': warm / pages * 1e6}))\n"
+        "                  'retouch_us_per_page': warm / pages * 1e6,\n"
+        "                  'dct_pair_102_us': pair * 1e6}))\n"
     )
     root = Path(root or PACKAGE_ROOT)
     _, out, _, _, _ = _run_measured([sys.executable, "-c", code], root, None, 300)

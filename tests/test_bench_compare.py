@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from isph_verify import benchmarking
-from isph_verify.benchcases import TABLE, _dst_flops, _steady_limit
+from isph_verify.benchcases import TABLE, _dst_flops, _march_limit, _steady_limit
 
 ROOT = Path(__file__).resolve().parents[1]
 RATES = {
@@ -66,6 +66,16 @@ def test_limit_counts_transforms_and_traffic():
     assert lim["limit_s"] == pytest.approx(0.5 + traffic / 1e10 + 10 * 4 * _dst_flops(100) / 2e9)
 
 
+def test_march_floor_is_the_imports_plus_one_measured_transform_pair_per_step():
+    out = {"info": {"pairs": 10**5, "fluid": 10**4}, "steps": 12412}
+    lim = _march_limit(out, {**RATES, "dct_pair_102_us": 200.0})
+    assert lim["ppe_transforms_s"] == pytest.approx(12412 * 200e-6)
+    assert lim["floor_s"] == pytest.approx(0.5 + 12412 * 200e-6)
+    # another grid: the pair was measured at 102 x 102 only, so no floor is claimed
+    other = _march_limit({"info": {"pairs": 10**5, "fluid": 40**2}, "steps": 10}, {**RATES})
+    assert "floor_s" not in other and other["limit_s"] > 0.5
+
+
 @pytest.mark.slow
 def test_compare_runs_both_revisions_and_writes_the_ratio(tmp_path):
     out = tmp_path / "cmp.json"
@@ -98,6 +108,8 @@ def test_compare_runs_both_revisions_and_writes_the_ratio(tmp_path):
     # touching fresh memory is a page fault per page, never free (0.3-9 us measured)
     touch = rec["rates"]["first_touch_us_per_page"], rec["rates"]["retouch_us_per_page"]
     assert all(math.isfinite(t) and t > 0 for t in touch)
+    # a 2-D DCT-II pair of 102 x 102 (2 x 102 transforms of length 102 each way) takes time
+    assert math.isfinite(rec["rates"]["dct_pair_102_us"]) and rec["rates"]["dct_pair_102_us"] > 1
 
 
 def test_timeout_kills_the_whole_process_group(tmp_path):
