@@ -231,3 +231,15 @@ def test_method_2_distance_that_reproduces_the_paper():
         score[dist] = float(np.sqrt(np.mean(np.square(logs))))
     assert min(score, key=score.get) == 1.0
     assert score[1.0] < 0.12
+
+
+def test_total_time_counts_the_build_once():
+    # a phase sum cannot exceed the elapsed time around the call (it did by build_s when
+    # solve() built the discretisation itself: the trade study's cost axis was inflated)
+    import time
+
+    t0 = time.perf_counter()
+    sol = solve(make_scene(n=60))
+    wall = time.perf_counter() - t0
+    tm = sol.timings
+    assert tm["build_s"] + tm["pressure_system_s"] + tm["solve_s"] <= tm["total_s"] <= wall

@@ -89,8 +89,8 @@ def solve(scene: Scene, discretisation=None) -> Solution:
     -------
     Solution
     """
-    t0 = time.perf_counter()
     d, system, build_t = discretise(scene) if discretisation is None else discretisation
+    t0 = time.perf_counter()  # after the build: its phases are counted once, in build_t
     timings = dict(build_t)
     info: dict = {
         "particles": d.n,
