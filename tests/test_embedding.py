@@ -57,3 +57,37 @@ def test_viscous_block_inverted_exactly_at_a_prime_length():
     assert np.abs(d.VFF @ x - r).max() <= 1e-11 * np.abs(r).max()
     z = np.concatenate([r[:, 0], r[:, 1]])
     assert np.array_equal(apply.stacked(z), np.concatenate([x[:, 0], x[:, 1]]))
+
+
+@pytest.mark.parametrize("n, reach", [(7, 1), (9, 2), (8, 2)])
+def test_capacitance_is_the_green_function_on_the_lines(n, reach):
+    # C = R B^-1 R^T from the dense B^-1 = (S x S) diag(1 / lam) (S x S) of the big grid,
+    # against the transform-based formation
+    def lam_of(tr, tc):
+        cr, cc = np.cos(tr)[:, None], np.cos(tc)[None, :]
+        return -4.0 + (cr + cc) + cr * cc + 0.2 * (np.cos(2 * tr)[:, None] + np.cos(2 * tc))
+
+    E = EmbeddedDirichletInverse(lam_of, n, reach=reach)
+    m, o, w = E.m, E.o, E.w
+    S2 = np.kron(E.S, E.S)
+    Binv = S2 @ np.diag(1.0 / E.lam.ravel()) @ S2
+    pts = [a * m + j for a in E.rows for j in range(w)]
+    pts += [i * m + b for b in E.cols for i in range(o, o + n)]
+    C_ref = Binv[np.ix_(pts, pts)]
+    assert np.abs(E._capacitance() - C_ref).max() <= 1e-13 * np.abs(C_ref).max()
+
+
+def test_capacitance_factor_falls_back_from_cholesky_to_lu():
+    from isph_verify.isph.lattice_solvers import _definite_factor
+
+    rng = np.random.default_rng(5)
+    Q = np.linalg.qr(rng.standard_normal((30, 30)))[0]
+    for eig in (-np.linspace(1, 3, 30), np.linspace(1, 3, 30), np.linspace(-1, 3, 30) + 0.05):
+        C = Q @ np.diag(eig) @ Q.T  # negative definite, positive definite, indefinite
+        b = rng.standard_normal((30, 2))
+        x = _definite_factor(C)(b)
+        assert np.abs(C @ x - b).max() <= 1e-11 * np.abs(b).max() * np.abs(1 / eig).max()
+    # a positive diagonal but indefinite (eigenvalues 3 and -1): Cholesky fails, LU solves
+    C = np.eye(4) + np.diag([2.0, 0, 0], 1) + np.diag([2.0, 0, 0], -1)
+    x = _definite_factor(C)(np.ones((4, 1)))
+    assert np.abs(C @ x - 1.0).max() <= 1e-14

@@ -190,8 +190,6 @@ class EmbeddedDirichletInverse:
     """
 
     def __init__(self, lam_of, n: int, m: int | None = None, reach: int = 1):
-        from scipy.linalg import lu_factor
-
         r = int(reach)
         o = r - 1
         m = fast_dst_length(max(n + 1, n + 2 * r - 2)) if m is None else m
@@ -209,29 +207,46 @@ class EmbeddedDirichletInverse:
         self.S = S
         Minv = 1.0 / self.lam  # [row mode, column mode]
         self.Minv = Minv
-        A, B, w = self.rows, self.cols, self.w
+        C = self._capacitance()
+        self._factor = _definite_factor(C) if C.size else None
+
+    def _capacitance(self) -> np.ndarray:
+        """C = R B^-1 R^T on the lines of Gamma, B^-1[(i, j), (i', j')] =
+        sum_kl S[i, k] S[j, l] Minv[k, l] S[i', k] S[j', l]. Each product with S along a
+        whole axis is a DST-I (S is the orthonormal DST-I matrix), so a block costs
+        O(m^2 log m) instead of the O(m^3) of the dense products (measured at N = 1000,
+        reach 2: 1.6 s -> see README)."""
+        from scipy.fft import dst
+
+        n, m, o, w, S, Minv = self.n, self.m, self.o, self.w, self.S, self.Minv
+        A, B = self.rows, self.cols
         SA, SB = S[A], S[B]  # [line, mode]
-        Sw, Sn = S[:w], S[o : o + n]  # [node, mode]
-        # B^-1[(i, j), (i', j')] = sum_kl S[i, k] S[j, l] Minv[k, l] S[i', k] S[j', l]
-        g = (SA[:, None, :] * SA[None, :, :]) @ Minv  # [a, b, column mode]: row lines a, b
-        C_HH = ((Sw * g[:, :, None, :]) @ Sw.T).transpose(0, 2, 1, 3)
+        workers = fft_workers(m * m)
+
+        def times_S(X, axis):  # S applied along ``axis`` (the transform of that index)
+            return dst(X, type=1, norm="ortho", axis=axis, workers=workers)
+
+        # rows a, b: sum_l S[j, l] g[a, b, l] S[j', l], g = sum_k S[a, k] S[b, k] Minv[k, l]
+        g = (SA[:, None, :] * SA[None, :, :]) @ Minv  # [a, b, column mode]
+        C_HH = times_S(S[:w] * g[:, :, None, :], -1)[..., :w].transpose(0, 2, 1, 3)
         hh = (SB[:, None, :] * SB[None, :, :]) @ Minv.T  # [a, b, row mode]: column lines
-        C_VV = ((Sn * hh[:, :, None, :]) @ Sn.T).transpose(0, 2, 1, 3)
-        C_HV = np.empty((len(A), w, len(B), n))
-        for ib, b in enumerate(B):  # (row a, column j) with (row i, column b)
-            X = (Sw * S[b]) @ Minv.T  # [j, row mode]
-            for ia, a in enumerate(A):
-                C_HV[ia, :, ib, :] = X @ (S[a][:, None] * Sn.T)
-        C_HH = C_HH.reshape(len(A) * w, len(A) * w)
-        C_VV = C_VV.reshape(len(B) * n, len(B) * n)
-        C_HV = C_HV.reshape(len(A) * w, len(B) * n)
-        C = np.block([[C_HH, C_HV], [C_HV.T, C_VV]])
-        self._lu = lu_factor(C) if C.size else None
+        Sn = S[o : o + n]
+        C_VV = times_S(Sn * hh[:, :, None, :], -1)[..., o : o + n].transpose(0, 2, 1, 3)
+        # (row a, column j) with (row i, column b): sum_k S[i, k] S[a, k] X_b[k, j],
+        # X_b[k, j] = sum_l Minv[k, l] S[b, l] S[l, j]
+        X = times_S(Minv[None, :, :] * SB[:, None, :], -1)[..., :w]  # [b, k, j]
+        Y = times_S(SA[:, None, :, None] * X[None], 2)[:, :, o : o + n, :]  # [a, b, i, j]
+        C_HV = Y.transpose(0, 3, 1, 2)  # [a, j, b, i]
+        nh = len(A) * w  # the blocks copied into place (np.block: 0.8 s at N = 1000)
+        C = np.empty((nh + len(B) * n,) * 2)
+        C[:nh, :nh].reshape(C_HH.shape, copy=False)[...] = C_HH  # views: never a copy
+        C[nh:, nh:].reshape(C_VV.shape, copy=False)[...] = C_VV
+        C[:nh, nh:].reshape(C_HV.shape, copy=False)[...] = C_HV
+        C[nh:, :nh] = C[:nh, nh:].T
+        return C
 
     def solve(self, f: np.ndarray) -> np.ndarray:
         """u with A u = f for f of shape (..., n, n) (grid [row, column])."""
-        from scipy.linalg import lu_solve
-
         n, m, o, w = self.n, self.m, self.o, self.w
         S, A, B = self.S, self.rows, self.cols
         lead = f.shape[:-2]
@@ -240,17 +255,17 @@ class EmbeddedDirichletInverse:
         workers = fft_workers(F.size)
         Y = dstn(F, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True, workers=workers)
         Y *= self.Minv
-        if self._lu is not None:
+        if self._factor is not None:
             # B^-1 f on Gamma: rows A (columns < w), then columns B (rows o .. o + n - 1)
             yH = S[A] @ Y @ S[:, :w]
             yV = S[o : o + n] @ (Y @ S[:, B])
             rhs = np.concatenate(
                 [yH.reshape(lead + (-1,)), np.swapaxes(yV, -1, -2).reshape(lead + (-1,))], -1
             )
-            # check_finite=False: the factors were formed here from finite eigenvalues, and the
-            # check scanned all of them on every call (1 ms of 3.6 at N = 400); the same bits
+            # the factors were formed here from finite eigenvalues: no finiteness scan per call
+            # (it cost 1 ms of 3.6 at N = 400)
             rhs = rhs.reshape(-1, rhs.shape[-1]).T
-            s = -lu_solve(self._lu, rhs, check_finite=False).T.reshape(lead + (-1,))
+            s = -self._factor(rhs).T.reshape(lead + (-1,))
             sH = s[..., : len(A) * w].reshape(lead + (len(A), w))
             sV = s[..., len(A) * w :].reshape(lead + (len(B), n))
             # transform of R^T s: the field sH on rows A, sV^T on columns B; in place (the
@@ -262,3 +277,22 @@ class EmbeddedDirichletInverse:
         return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True, workers=workers)[
             ..., o : o + n, o : o + n
         ]
+
+
+def _definite_factor(C: np.ndarray):
+    """``solve(rhs) = C^-1 rhs`` for the symmetric capacitance matrix C: Cholesky of -C or C
+    when C is definite (B^-1 of a negative definite stencil, the viscous block: half the
+    flops of LU), else LU. Definiteness is not assumed: a failed Cholesky falls back."""
+    from scipy.linalg import LinAlgError, cho_factor, cho_solve, lu_factor, lu_solve
+
+    diag = np.diagonal(C)
+    sign = -1.0 if np.all(diag < 0) else 1.0 if np.all(diag > 0) else 0.0
+    if sign != 0.0:
+        try:
+            cf = cho_factor(sign * C, check_finite=False)
+        except LinAlgError:
+            pass
+        else:
+            return lambda rhs: sign * cho_solve(cf, rhs, check_finite=False)
+    lu = lu_factor(C, check_finite=False)
+    return lambda rhs: lu_solve(lu, rhs, check_finite=False)
