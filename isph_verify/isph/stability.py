@@ -61,6 +61,7 @@ DENSE_FALLBACK_MAX = 3000  # ... and up to this size when ARPACK does not conver
 RHO_TOL = 1e-6  # rho <= 1 + RHO_TOL counts as stable (ARPACK_TOL with a margin)
 LIMIT_RTOL = 1e-4  # relative width of the bracket of the stable limit
 LEFT_SHIFT = 0.5
+VISCOUS_DENSE_MAX = 1600  # fluid particles up to this (N = 40): V_FF's spectrum densely
 
 
 class StepOperator:
@@ -87,6 +88,7 @@ class StepOperator:
         self.matvecs = 0
         self._affine = None  # (S_0, S_1) of the dense path, formed on first use
         self.arpack_failed = False  # set by spectral_radius: later Courant numbers go dense
+        self.spectra: dict = {}  # C -> every eigenvalue of S(C) (the dense path)
 
     def apply(self, z: np.ndarray, courant: float) -> np.ndarray:
         """One homogeneous step of the state ``z`` = (u, v, dt pe) at Courant number C."""
@@ -202,8 +204,11 @@ def _dense_ends(op: StepOperator, courant: float):
     """Every eigenvalue of S(C) by LAPACK (``StepOperator.dense``):
     (the eigenvalue farthest from ``LEFT_SHIFT``, a generic start vector, the largest in
     modulus)."""
-    with one_blas_thread():
-        lam = np.linalg.eigvals(op.dense(courant))  # no eigenvectors: 2-3x cheaper
+    lam = op.spectra.get(courant)
+    if lam is None:  # the limit search asks again at its final C: computed once (same bits)
+        with one_blas_thread():
+            lam = np.linalg.eigvals(op.dense(courant))  # no eigenvectors: 2-3x cheaper
+        op.spectra[courant] = lam
     i_left = int(np.argmax(np.abs(lam - LEFT_SHIFT)))
     # the vector only warm-starts ARPACK; the dense path needs none
     return complex(lam[i_left]), op.seed(), complex(lam[np.argmax(np.abs(lam))])
@@ -334,6 +339,13 @@ def max_stable_courant(
         c = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not (lo < c < hi) or (hi - lo) < 4 * rtol * lo:
             c = 0.5 * (lo + hi)
+        elif c - lo < 0.5 * rtol * lo < hi - lo - 0.5 * rtol * lo:
+            # the root is within half the tolerance of the stable end: probe past it, which
+            # closes the bracket in one evaluation (a secant step would land on lo's side
+            # again: measured, one dense spectrum of 1.2 s saved at N = 20, h = 2.5 dx)
+            c = lo * (1.0 + 0.5 * rtol)
+        elif hi - c < 0.5 * rtol * lo < hi - lo - 0.5 * rtol * lo:
+            c = hi - 0.5 * rtol * lo
         # keep both ends moving: after a one-sided secant step, probe just beyond the root
         fc = f(c)
         if fc <= 0:
@@ -471,6 +483,14 @@ def viscous_courant(d) -> float:
     """Forward-Euler limit of the viscous block alone, 2 / (dx^2 |lambda_max(V_FF)|): the
     first guess of the limit search (the old, non-conservative prediction of issue 11)."""
     V = d.VFF
+    if V.shape[0] <= VISCOUS_DENSE_MAX:
+        # every eigenvalue by LAPACK: measured at N = 20, quintic, h = 2.5 dx (clustered
+        # largest eigenvalues), 0.05 s against ARPACK's 1.2 s (18,000 matvecs) for the same
+        # value to 1.4e-13; eigvalsh when V is exactly symmetric (the lattice), else eigvals
+        A = V.toarray()
+        with one_blas_thread():
+            lam = np.linalg.eigvalsh(A) if np.array_equal(A, A.T) else np.linalg.eigvals(A)
+        return 2.0 / (float(np.abs(lam).max()) * d.ps.dx**2)
     v0 = 1.0 + 0.1 * np.random.default_rng(7).standard_normal(V.shape[0])  # not a null vector
     try:
         with one_blas_thread():
