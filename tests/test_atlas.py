@@ -90,3 +90,25 @@ def test_atlas_cli_test_profile(tmp_path, capsys):
     assert sum(rec["counts"].values()) == len(rec["points"]) == 4
     assert all(p["outcome"] in ("works", "degrades", "refused", "fails") for p in rec["points"])
     assert (tmp_path / "a_results").is_dir()
+
+
+def test_ppe_condition_is_exact_when_small_and_reproducible_when_estimated():
+    from isph_verify.isph.walls import system_for
+
+    sol = solve(make_scene(n=8))
+    system = system_for(sol.d)
+    A = system.A.toarray()
+    A[system.gauge] = 0.0
+    A[system.gauge, system.gauge] = 1.0  # the pinned row P_g = 0
+    assert atlas._condition(sol) == pytest.approx(np.linalg.cond(A, 1), rel=1e-10)
+    big = solve(make_scene(n=48))
+    assert system_for(big.d).A.shape[0] > atlas.CONDITION_EXACT_MAX
+    np.random.seed(1)
+    expected_next = np.random.random()
+    np.random.seed(1)
+    first = atlas._condition(big)
+    # the estimate draws from numpy's global generator: seeded for the call, then restored
+    assert np.random.random() == expected_next
+    np.random.seed(2)
+    assert atlas._condition(big) == first
+    assert np.isfinite(first) and first > 1.0

@@ -367,10 +367,17 @@ def _point(params: dict) -> dict:
     return rec
 
 
+CONDITION_EXACT_MAX = 2000  # unknowns up to this: ||A^-1||_1 exactly, from every column
+
+
 def _condition(sol) -> float:
-    """1-norm condition estimate of the gauged PPE matrix (Higham & Tisseur, SIAM J. Matrix
-    Anal. Appl. 2000: ``scipy.sparse.linalg.onenormest`` of A and of its inverse, the inverse
-    applied by a sparse LU of the same gauged matrix)."""
+    """1-norm condition number of the gauged PPE matrix: ||A||_1 exactly (its largest column
+    sum) times ||A^-1||_1, the inverse applied by a sparse LU of the same gauged matrix:
+    exactly (every column of A^-1) up to ``CONDITION_EXACT_MAX`` unknowns, above that the
+    block estimate of Higham & Tisseur (SIAM J. Matrix Anal. Appl. 2000,
+    ``scipy.sparse.linalg.onenormest``, a lower bound) with numpy's global generator seeded
+    for the call and restored: scipy draws its random start columns from that generator, so
+    unseeded the same point gave 2144 or 2618 (n = 3) in different processes."""
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
@@ -387,13 +394,21 @@ def _condition(sol) -> float:
             + sp.csr_matrix(([1.0], ([system.gauge], [system.gauge])), shape=A.shape)
         ).tocsr()
     lu = spla.splu(A.tocsc())
+    norm_a = float(abs(A).sum(axis=0).max())
+    if n <= CONDITION_EXACT_MAX:
+        return norm_a * float(np.abs(lu.solve(np.eye(n))).sum(axis=0).max())
     inv = spla.LinearOperator(
         (n, n),
         matvec=lambda b: lu.solve(np.ravel(b)),
         rmatvec=lambda b: lu.solve(np.ravel(b), trans="T"),
         dtype=float,
     )
-    return float(spla.onenormest(A) * spla.onenormest(inv))
+    state = np.random.get_state()
+    try:
+        np.random.seed(20001)
+        return norm_a * float(spla.onenormest(inv))
+    finally:
+        np.random.set_state(state)
 
 
 def _health(params: dict) -> dict:
