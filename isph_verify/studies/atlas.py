@@ -403,12 +403,10 @@ def _condition(sol) -> float:
         rmatvec=lambda b: lu.solve(np.ravel(b), trans="T"),
         dtype=float,
     )
-    state = np.random.get_state()
-    try:
-        np.random.seed(20001)
+    from ..resources import seeded_legacy_rng
+
+    with seeded_legacy_rng():
         return norm_a * float(spla.onenormest(inv))
-    finally:
-        np.random.set_state(state)
 
 
 def _health(params: dict) -> dict:
