@@ -79,6 +79,22 @@ def test_field_metrics_by_region_give_the_known_rms():
     assert got["field_u"] == pytest.approx(full, rel=1e-12)
 
 
+def test_shared_distances_of_another_point_set_are_ignored():
+    # evaluate_metrics shares one Distances between its metrics; one of a different x
+    # (a stale object in a caller's dict) must not decide the masks
+    x, dx = lattice(30)
+    ref = Analytic()
+    ur, vr, _ = ref.evaluate(x)
+    parts = {"x": x, "u": ur + 0.01 * x[:, 0], "v": vr, "h": 1.2 * dx}
+    names = ["field_u@0.1", "field_u@0.1:wall", "field_u"]
+    want = M.evaluate_metrics(names, parts, None, ref)
+    stale = {**parts, "_distances": M.Distances(np.full_like(x, 0.5))}
+    fn = M.METRICS["field_u"]
+    assert fn(stale, None, ref, None, 0.1, "wall") == want["field_u@0.1:wall"]
+    assert fn(stale, None, ref, None, 0.1, None) == want["field_u@0.1"]
+    assert want["field_u@0.1:wall"] > 1e-4  # the 0.01 x perturbation is seen in the band
+
+
 def test_pressure_gauge_and_taylor_factor():
     """p = f (p_ref + 7): field_p (divided by f, gauged) is 0 and field_p_raw is |f - 1| times
     the RMS of the gauged p_ref over the particles >= 0.1 from the corners."""

@@ -89,7 +89,34 @@ def wall_distance(x: np.ndarray) -> np.ndarray:
     return np.minimum(x, 1.0 - x).min(axis=1)
 
 
-def regions(x: np.ndarray, h: float, radius: float = 0.0) -> dict[str, np.ndarray]:
+class Distances:
+    """``corner_distance`` and ``wall_distance`` of one point set, each computed on first use
+    (``evaluate_metrics`` shares one between its metrics: at N = 1000 the 30 metrics of the
+    trade study computed the corner distance of 10^6 particles 38 times, 2.2 s)."""
+
+    def __init__(self, x: np.ndarray):
+        self.x = x
+        self._corner: np.ndarray | None = None
+        self._wall: np.ndarray | None = None
+
+    def corner(self) -> np.ndarray:
+        if self._corner is None:
+            self._corner = corner_distance(self.x)
+        return self._corner
+
+    def wall(self) -> np.ndarray:
+        if self._wall is None:
+            self._wall = wall_distance(self.x)
+        return self._wall
+
+
+def _distances(x: np.ndarray, dist: Distances | None) -> Distances:
+    return dist if dist is not None and dist.x is x else Distances(x)
+
+
+def regions(
+    x: np.ndarray, h: float, radius: float = 0.0, dist: Distances | None = None
+) -> dict[str, np.ndarray]:
     """Boolean masks of the three regions (module docstring); they partition the points.
 
     Parameters
@@ -97,23 +124,29 @@ def regions(x: np.ndarray, h: float, radius: float = 0.0) -> dict[str, np.ndarra
     x : (n, 2) positions in the unit cavity.
     h : smoothing length (the wall band is 2 h wide).
     radius : corner mask radius R; R = 0 uses ``DEFAULT_CORNER_RADIUS`` for the corner region.
+    dist : the distances of ``x`` if already at hand (``Distances``; any other set's are
+        ignored).
 
     Returns
     -------
     dict
         ``{"interior", "wall", "corner"}`` -> (n,) bool.
     """
+    dist = _distances(x, dist)
     rc = radius if radius > 0 else DEFAULT_CORNER_RADIUS
-    corner = corner_distance(x) < rc * EDGE
-    wall = ~corner & (wall_distance(x) < WALL_BAND_OVER_H * h * EDGE)
+    corner = dist.corner() < rc * EDGE
+    wall = ~corner & (dist.wall() < WALL_BAND_OVER_H * h * EDGE)
     return {"interior": ~corner & ~wall, "wall": wall, "corner": corner}
 
 
-def kept(x: np.ndarray, h: float, radius: float, region: str | None) -> np.ndarray:
+def kept(
+    x: np.ndarray, h: float, radius: float, region: str | None, dist: Distances | None = None
+) -> np.ndarray:
     """The particles a field metric averages over (module docstring)."""
+    dist = _distances(x, dist)
     if region is None:
-        return corner_distance(x) >= radius * EDGE if radius > 0 else np.ones(len(x), bool)
-    return regions(x, h, radius)[region]
+        return dist.corner() >= radius * EDGE if radius > 0 else np.ones(len(x), bool)
+    return regions(x, h, radius, dist)[region]
 
 
 # --------------------------------------------------------------------------------------------
@@ -159,8 +192,9 @@ def _field(comp: str, corrected: bool = False):
         vals = np.asarray(particles[comp], dtype=np.float64)
         if vals.shape != (len(x),) or not np.all(np.isfinite(vals)):
             return float("nan")  # a NaN outside the mask or region must not vanish with it
+        dist = particles.get("_distances")  # shared by evaluate_metrics (for this x only)
         if comp != "p":
-            sel = kept(x, h, radius, region)
+            sel = kept(x, h, radius, region, dist)
             ref = reference.evaluate(x[sel])["uv".index(comp)]
             return _rms(vals[sel] - np.asarray(ref, float))
         # pressure: gauge both to zero mean over the masked set, then average over the region
@@ -168,8 +202,9 @@ def _field(comp: str, corrected: bool = False):
             if pressure_factor is None:
                 raise InputError("field_p: needs the Taylor pressure factor (kernel, h/dx, eta)")
             vals = vals / float(pressure_factor)
-        masked = corner_distance(x) >= radius * EDGE
-        sel = kept(x, h, radius, region)[masked]
+        dist = _distances(x, dist)
+        masked = dist.corner() >= radius * EDGE
+        sel = kept(x, h, radius, region, dist)[masked]
         ref = np.asarray(reference.evaluate(x[masked])[2], float)
         a = vals[masked]
         if not np.all(np.isfinite(ref)) or a.size == 0:
@@ -316,6 +351,9 @@ def evaluate_metrics(
     if any(b.startswith("centreline") for b, _, _ in parsed) and centreline is None:
         raise InputError("centreline: the centreline metrics need a centreline record")
     f = pressure_factor(**taylor) if isinstance(taylor, dict) else taylor
+    if "x" in particles:  # one float64 x and its distances for every field metric
+        x = np.asarray(particles["x"], dtype=np.float64)
+        particles = {**particles, "x": x, "_distances": Distances(x)}
     return {
         canonical_name(b, r, g): METRICS[b](particles, centreline, reference, f, r, g)
         for b, r, g in parsed
