@@ -11,6 +11,7 @@ grad_a W_ab = F_ab r_ab with F_ab = (dW/dr)/r <= 0, so r_ab . grad_a W_ab = F_ab
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -34,7 +35,7 @@ class NeighbourList:
     diag: np.ndarray  # slot of (a, a) in row a
     rx: np.ndarray  # x_a - x_b
     ry: np.ndarray
-    r: np.ndarray
+    pair_r: np.ndarray | None  # |r_ab|; None on a lattice, where ``r`` gathers it on first use
     W: np.ndarray  # W(r_ab, h)
     F: np.ndarray  # (dW/dr) / r, 0 for self pairs
     n: int
@@ -44,6 +45,16 @@ class NeighbourList:
     # on a lattice: each pair's lattice offset (row of ``offset_r``) and the offsets' distances
     offset: np.ndarray | None = None
     offset_r: np.ndarray | None = None
+
+    @cached_property
+    def r(self) -> np.ndarray:
+        """|r_ab| for every pair. On a lattice the operators need only the offsets' distances
+        (``offset_r``), so the per-pair array (8 bytes a pair, 72 MB at N = 1000) is gathered
+        only when asked for (the disorder measures, the corrected operators)."""
+        if self.pair_r is not None:
+            return self.pair_r
+        assert self.offset is not None and self.offset_r is not None
+        return np.take(self.offset_r, self.offset.astype(np.intp))
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         """The (n x n) CSR matrix with ``data`` on the pair pattern."""
@@ -113,7 +124,7 @@ def neighbour_list(x: np.ndarray, kernel: Kernel, h: float, period=None) -> Neig
         diag=diag,
         rx=rx,
         ry=ry,
-        r=r,
+        pair_r=r,
         W=W,
         F=F,
         n=n,
@@ -155,7 +166,7 @@ def _lattice_list(n, kernel, h, period, indptr, indices, offset, offsets, dx):
     rows = np.repeat(np.arange(n, dtype=indices.dtype), np.diff(indptr))
     self_k = int(np.flatnonzero((offsets[:, 0] == 0) & (offsets[:, 1] == 0))[0])
     at = offset.astype(np.intp)  # once: a gather converts a small-integer index every time
-    rx, ry, r, W, F = (np.take(v, at) for v in (rx_k, ry_k, r_k, W_k, F_k))
+    rx, ry, W, F = (np.take(v, at) for v in (rx_k, ry_k, W_k, F_k))
     del at
     return NeighbourList(
         indptr=indptr,
@@ -164,7 +175,7 @@ def _lattice_list(n, kernel, h, period, indptr, indices, offset, offsets, dx):
         diag=np.flatnonzero(offset == self_k),
         rx=rx,
         ry=ry,
-        r=r,
+        pair_r=None,
         W=W,
         F=F,
         n=n,
