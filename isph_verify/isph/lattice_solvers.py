@@ -268,10 +268,18 @@ class EmbeddedDirichletInverse:
             s = -self._factor(rhs).T.reshape(lead + (-1,))
             sH = s[..., : len(A) * w].reshape(lead + (len(A), w))
             sV = s[..., len(A) * w :].reshape(lead + (len(B), n))
-            # transform of R^T s: the field sH on rows A, sV^T on columns B; in place (the
-            # same operations as Y += (G_H + G_V) * Minv, no further m x m temporaries)
-            G = S[:, A] @ (sH @ S[:w])
-            G += (S[:, o : o + n] @ np.swapaxes(sV, -1, -2)) @ S[B]
+            # transform of R^T s (the field sH on rows A, sV^T on columns B) as one product
+            # of rank len(A) + len(B): [S[:, A], S[:, rows] sV^T] [sH S[:w]; S[B]], then
+            # Y += G * Minv in place (one m x m temporary instead of three passes of two)
+            P = np.concatenate(
+                [
+                    np.broadcast_to(S[:, A], lead + S[:, A].shape),
+                    S[:, o : o + n] @ np.swapaxes(sV, -1, -2),
+                ],
+                -1,
+            )
+            Q = np.concatenate([sH @ S[:w], np.broadcast_to(S[B], lead + S[B].shape)], -2)
+            G = np.matmul(P, Q)
             G *= self.Minv
             Y += G
         return dstn(Y, type=1, axes=(-2, -1), norm="ortho", overwrite_x=True, workers=workers)[
