@@ -166,5 +166,6 @@ def test_pair_ratio_per_offset_is_the_per_pair_ratio(hr, eta_over_h):
     assert nl.offset is not None
     rho = op.summation_density(nl, ps.mass)
     fast = op._PairFactors(nl, rho, eta_over_h * h).ratio
-    pairs = op._PairFactors(replace(nl, offset=None), rho, eta_over_h * h).ratio
+    per_pair = replace(nl, offset=None, pair_r=nl.r)  # the per-pair path, the same distances
+    pairs = op._PairFactors(per_pair, rho, eta_over_h * h).ratio
     assert fast.dtype == pairs.dtype and fast.tobytes() == pairs.tobytes()
