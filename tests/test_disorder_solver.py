@@ -77,7 +77,7 @@ def test_transform_solvers_decline_off_the_lattice():
 
     d_l, s_l, _ = discretise(make_scene(n=45))
     d_j, s_j, _ = discretise(_jit(0.2, n=45))
-    assert s_l.solver(d_l)[1] == "dct-transform" and viscous_inverse(d_l)[1]
+    assert s_l.solver(d_l)[1] == "dct-embedded" and viscous_inverse(d_l)[1]  # 47: embedded
     assert s_j.solver(d_j)[1] == "sparse-lu" and not viscous_inverse(d_j)[1]
 
 

@@ -89,14 +89,11 @@ def gauged_solver(A: sp.csr_matrix, gauge: int, ij: np.ndarray | None, kind: str
     solves than COLAMD at 100 x 100). Returns (solve, name).
     """
     if ij is not None and kind is not None:
-        try:
-            ts = TransformSolver(A, ij, kind)
-        except NotDiagonal:
-            ts = None
+        ts, name = _transform_solver(A, ij, kind)
         if ts is not None and gauge is None:
             if ts.singular:
                 raise ValueError("gauge: a singular matrix needs a gauge row")
-            return ts.solve, f"{kind}-transform"
+            return ts.solve, name
         if ts is not None and ts.singular:
 
             def solve(b):  # compatible right-hand side: the gauge row absorbs the mean
@@ -106,7 +103,7 @@ def gauged_solver(A: sp.csr_matrix, gauge: int, ij: np.ndarray | None, kind: str
                 y = ts.solve(bt)
                 return y - (y[gauge] - b[gauge])
 
-            return solve, f"{kind}-transform"
+            return solve, name
         if ts is not None:
             # Sherman-Morrison for the replaced row: A' = A + e_g w^T, w = e_g - A^T e_g
             w = -A[gauge].toarray().ravel()
@@ -120,7 +117,7 @@ def gauged_solver(A: sp.csr_matrix, gauge: int, ij: np.ndarray | None, kind: str
                 y = ts.solve(b)
                 return y - z * ((w @ y) / denom)
 
-            return solve, f"{kind}-transform"
+            return solve, name
     Ag = A
     if gauge is not None:
         keep = np.ones(A.shape[0])
@@ -128,6 +125,25 @@ def gauged_solver(A: sp.csr_matrix, gauge: int, ij: np.ndarray | None, kind: str
         Ag = sp.diags(keep) @ A + sp.csr_matrix(([1.0], ([gauge], [gauge])), shape=A.shape)
     lu = spla.splu(Ag.tocsc(), permc_spec="MMD_AT_PLUS_A")
     return lu.solve, "sparse-lu"
+
+
+def _transform_solver(A: sp.csr_matrix, ij: np.ndarray, kind: str):
+    """(solver, name) of the exact transform solve of A, or (None, "") when A is not
+    diagonal in it. A DCT-II grid with a slow length is embedded in a fast one
+    (``cosine_embedding``, "dct-embedded")."""
+    if kind == "dct":
+        from .cosine_embedding import EmbeddedCosineSolver, slow_cosine_length
+
+        shape = ij.max(axis=0) - ij.min(axis=0) + 1
+        if any(slow_cosine_length(int(m)) for m in shape):
+            try:
+                return EmbeddedCosineSolver(A, ij), "dct-embedded"
+            except NotDiagonal:
+                pass  # the plain transform's own check decides
+    try:
+        return TransformSolver(A, ij, kind), f"{kind}-transform"
+    except NotDiagonal:
+        return None, ""
 
 
 def _largest_prime_factor(m: int) -> int:
