@@ -44,6 +44,7 @@ LAYERS = [
     ("isph_verify.isph.wall_velocity", 2),
     ("isph_verify.isph.sampling", 2),
     ("isph_verify.isph.lattice_solvers", 2),
+    ("isph_verify.isph.cosine_embedding", 2),  # a lattice solver, beside lattice_solvers
     ("isph_verify.isph.incompatibility", 3),
     ("isph_verify.isph.spline", 2),
     ("isph_verify.isph", 3),
