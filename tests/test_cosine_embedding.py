@@ -65,3 +65,19 @@ def test_cavity_ppe_at_a_slow_length_is_solved_embedded():
     assert np.linalg.norm(A.tocsr() @ x - b) <= 1e-11 * np.linalg.norm(b)
     plain, _ = gauged_solver(system.A, g, None, None)  # sparse LU of the same gauged matrix
     assert np.abs(x - plain(b)).max() <= 1e-10 * np.abs(x).max()
+
+
+@pytest.mark.parametrize("shape", [(47, 24), (24, 47), (47, 41)])
+def test_capacitance_is_the_mirror_difference_of_unit_source_solves(shape):
+    from scipy.fft import dctn, idctn
+
+    A, ij = model(*shape)
+    E = EmbeddedCosineSolver(A, ij)
+    (gi, gj), (mi, mj) = E.gamma, E.mirror
+    F = np.zeros((len(gi),) + E.big)
+    F[np.arange(len(gi)), gi, gj] = 1.0  # a unit source on each point of Gamma
+    U = idctn(
+        dctn(F, type=2, norm="ortho", axes=(1, 2)) * E.lam_inv, type=2, norm="ortho", axes=(1, 2)
+    )
+    C_ref = (U[:, gi, gj] - U[:, mi, mj]).T
+    assert np.abs(E._capacitance(len(gi)) - C_ref).max() <= 1e-12 * np.abs(C_ref).max()

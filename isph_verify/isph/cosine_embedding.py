@@ -23,11 +23,12 @@ because A's range is orthogonal to the constants; Buzbee, Dorr, George & Golub, 
 Numer. Anal. 8, 1971, for the capacitance method with Dirichlet data, which
 ``lattice_solvers.EmbeddedDirichletInverse`` implements for the viscous block).
 
-The capacitance matrix C (|Gamma|^2: 2 M + 1 at most) is formed from |Gamma| big-grid solves
-of unit sources once and inverted; a solve then costs the big grid's forward and
-inverse DCT-II, the four lines of B^+ f that the mirror conditions read (evaluated from the
-spectral coefficients, O(M^2)) and a rank-3 update of the coefficients. The solver checks
-itself against A when built (``NotDiagonal`` otherwise), as the plain transform solver does.
+The capacitance matrix C (|Gamma|^2: 2 M + 1 at most) is formed in closed form from the
+DCT matrices and the eigenvalues (``_capacitance``) and inverted once. A solve then costs
+the big grid's forward and inverse DCT-II, the four lines of B^+ f that the mirror
+conditions read (evaluated from the spectral coefficients, O(M^2)) and a rank-3 update of
+the coefficients. The solver checks itself against A when built (``NotDiagonal``
+otherwise), as the plain transform solver does.
 """
 
 from __future__ import annotations
@@ -44,7 +45,6 @@ from .lattice_solvers import NotDiagonal, _largest_prime_factor
 # 0.44 / 0.19 ms, 122 (61) 0.45 / 0.16 ms, but 102 (17) 0.27 ms plain against 0.31-0.35 ms
 # embedded (the capacitance work costs more than the length saves) and 152 (19) 0.31 / 0.24 ms
 SLOW_FACTOR = 31
-FORM_CHUNK = 64  # unit-source solves per batch when forming C (memory: 64 big grids)
 
 
 def slow_cosine_length(m: int) -> bool:
@@ -148,16 +148,54 @@ class EmbeddedCosineSolver:
         return idctn(Y, type=2, norm="ortho", axes=(-2, -1), overwrite_x=True, workers=w)
 
     def _capacitance(self, k: int) -> np.ndarray:
-        """C[p, q] = (B^+ e_q)(gamma_p) - (B^+ e_q)(mirror_p), from unit sources in batches."""
-        Bi, Bj = self.big
-        (gi, gj), (mi, mj) = self.gamma, self.mirror
-        C = np.empty((k, k))
-        for q0 in range(0, k, FORM_CHUNK):
-            q = np.arange(q0, min(k, q0 + FORM_CHUNK))
-            F = np.zeros((len(q), Bi, Bj))
-            F[np.arange(len(q)), gi[q], gj[q]] = 1.0
-            U = self._big_solve(F)
-            C[:, q] = (U[:, gi, gj] - U[:, mi, mj]).T
+        """C[p, q] = (B^+ e_q)(gamma_p) - (B^+ e_q)(mirror_p) in closed form.
+
+        B^+[(i, j), (i', j')] = sum_kl Ci[k, i] Cj[l, j] L[k, l] Ci[k, i'] Cj[l, j'] with
+        L = lam^+; between two points of the row line the sum over k is a vector over the
+        column modes (alpha), between two of the column line the sum over l one over the row
+        modes (beta), and the cross blocks sum one index against a product of the other, so
+        every block is an O(M^3) matrix product (N = 1000: about 1 s), not |Gamma| solves."""
+        Mi, Mj = self.shape
+        Ci, Cj, L = self.Ci, self.Cj, self.lam_inv
+        ci_in, cj_in = Ci[:, :Mi], Cj[:, :Mj]
+
+        def alpha(a, a2):  # sum_k Ci[k, a] Ci[k, a2] L[k, l], over l
+            return (Ci[:, a] * Ci[:, a2]) @ L
+
+        def beta(b, b2):  # sum_l Cj[l, b] Cj[l, b2] L[k, l], over k
+            return L @ (Cj[:, b] * Cj[:, b2])
+
+        rows, cols = self.rows_on, self.cols_on
+        blocks: list[list[np.ndarray]] = []
+        if rows:  # p on the row line (Mi, j) minus its mirror (Mi - 1, j)
+            da = alpha(Mi, Mi) - alpha(Mi - 1, Mi)
+            line = [cj_in.T @ (da[:, None] * cj_in)]
+            if cols:  # q = (i', Mj): sum_k dCi[k] X[k, j] Ci[k, i']
+                X = L @ (Cj[:, Mj][:, None] * cj_in)
+                dci = Ci[:, Mi] - Ci[:, Mi - 1]
+                line.append((dci[:, None] * X).T @ ci_in)
+                line.append((cj_in.T @ (Cj[:, Mj] * da))[:, None])  # q = the corner
+            blocks.append(line)
+        if cols:  # p on the column line (i, Mj) minus its mirror (i, Mj - 1)
+            db = beta(Mj, Mj) - beta(Mj - 1, Mj)
+            line = []
+            if rows:  # q = (Mi, j'): sum_l dCj[l] Z[l, i] Cj[l, j']
+                Z = L.T @ (Ci[:, Mi][:, None] * ci_in)
+                dcj = Cj[:, Mj] - Cj[:, Mj - 1]
+                line.append((dcj[:, None] * Z).T @ cj_in)
+            line.append(ci_in.T @ (db[:, None] * ci_in))
+            if rows:
+                line.append((ci_in.T @ (Ci[:, Mi] * db))[:, None])  # q = the corner
+            blocks.append(line)
+        if rows and cols:  # p = the corner (Mi, Mj) minus (Mi - 1, Mj - 1)
+            a1, a0 = alpha(Mi, Mi), alpha(Mi - 1, Mi)
+            to_row = cj_in.T @ (Cj[:, Mj] * a1 - Cj[:, Mj - 1] * a0)
+            b1, b0 = beta(Mj, Mj), beta(Mj - 1, Mj)
+            to_col = ci_in.T @ (Ci[:, Mi] * b1 - Ci[:, Mi - 1] * b0)
+            corner = Cj[:, Mj] @ (Cj[:, Mj] * a1) - Cj[:, Mj - 1] @ (Cj[:, Mj] * a0)
+            blocks.append([to_row[None, :], to_col[None, :], np.array([[corner]])])
+        C = np.block(blocks)
+        assert C.shape == (k, k)
         return C
 
     def solve(self, b: np.ndarray) -> np.ndarray:
