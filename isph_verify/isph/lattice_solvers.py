@@ -230,8 +230,8 @@ class EmbeddedDirichletInverse:
         """C = R B^-1 R^T on the lines of Gamma, B^-1[(i, j), (i', j')] =
         sum_kl S[i, k] S[j, l] Minv[k, l] S[i', k] S[j', l]. Each product with S along a
         whole axis is a DST-I (S is the orthonormal DST-I matrix), so a block costs
-        O(m^2 log m) instead of the O(m^3) of the dense products (measured at N = 1000,
-        reach 2: 1.6 s -> see README)."""
+        O(m^2 log m) instead of the O(m^3) of the dense products (those took 1.6 s at
+        N = 1000, reach 2; the same matrix to 1e-14, tests/test_embedding.py)."""
         from scipy.fft import dst
 
         n, m, o, w, S, Minv = self.n, self.m, self.o, self.w, self.S, self.Minv
