@@ -38,7 +38,7 @@ import scipy.sparse as sp
 from scipy.fft import dct, dctn, idctn, next_fast_len
 
 from ..threads import fft_workers
-from .lattice_solvers import NotDiagonal, _largest_prime_factor
+from .lattice_solvers import NotDiagonal, _largest_prime_factor, stencil_symbol
 
 # a DCT-II length whose largest prime factor exceeds this is embedded. Measured, a transform
 # pair against the next fast length: 202 (101) 2.8 / 1.1 ms, 302 (151) 9.8 / 2.3 ms, 141 (47)
@@ -95,10 +95,7 @@ class EmbeddedCosineSolver:
             raise NotDiagonal("the mirror lines assume a stencil of one layer")
         self.big = tuple(fast_cosine_length(m) if slow_cosine_length(m) else m for m in (Mi, Mj))
         Bi, Bj = self.big
-        ti, tj = np.arange(Bi) * np.pi / Bi, np.arange(Bj) * np.pi / Bj
-        lam = np.zeros((Bi, Bj))
-        for (oi, oj), w in zip(off, row.data):  # stencil entries (<= 9), not particles
-            lam += w * np.cos(oi * ti)[:, None] * np.cos(oj * tj)[None, :]
+        lam = stencil_symbol(off, row.data, np.arange(Bi) * np.pi / Bi, np.arange(Bj) * np.pi / Bj)
         lam[0, 0] = np.inf  # the constant: dropped (B^+)
         if np.any(lam == 0.0):
             raise NotDiagonal("zero eigenvalue")

@@ -29,6 +29,16 @@ class NotDiagonal(Exception):
     """The matrix is not diagonalised by the transform (wider stencil, irregular closure)."""
 
 
+def stencil_symbol(off: np.ndarray, weights: np.ndarray, ti: np.ndarray, tj: np.ndarray):
+    """The eigenvalues sum_o w_o cos(o_i t_i) cos(o_j t_j) of a symmetric stencil (offsets
+    ``off`` (k, 2), ``weights`` (k,)) at the transform's angles, indexed [i mode, j mode]: a
+    loop over the stencil's entries (<= 25), not over particles."""
+    lam = np.zeros((len(ti), len(tj)))
+    for (oi, oj), w in zip(off, weights):
+        lam += w * np.cos(oi * ti)[:, None] * np.cos(oj * tj)[None, :]
+    return lam
+
+
 class TransformSolver:
     """Solve A x = b for A diagonal in the 2-D DST-I (``kind='dst'``) or DCT-II (``'dct'``)
     basis of the lattice holding the unknowns (lattice indices ``ij``)."""
@@ -44,10 +54,7 @@ class TransformSolver:
         c = int(np.argmin(np.abs(ij[:, 0] - Mi // 2) + np.abs(ij[:, 1] - Mj // 2)))
         row = A[c]
         off = ij[row.indices] - ij[c]
-        ti, tj = self._angles(Mi), self._angles(Mj)
-        lam = np.zeros((Mi, Mj))
-        for (oi, oj), w in zip(off, row.data):  # stencil entries (<= 25), not particles
-            lam += w * np.cos(oi * ti)[:, None] * np.cos(oj * tj)[None, :]
+        lam = stencil_symbol(off, row.data, self._angles(Mi), self._angles(Mj))
         self.singular = kind == "dct"
         if self.singular:
             lam[0, 0] = np.inf  # the constant: dropped (zero-mean solution)

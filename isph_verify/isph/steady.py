@@ -36,7 +36,7 @@ from ..resources import one_blas_thread
 from ..threads import both, fft_workers
 from .auto_solver import auto_solver
 from .discretisation import Discretisation
-from .lattice_solvers import EmbeddedDirichletInverse, needs_embedding
+from .lattice_solvers import EmbeddedDirichletInverse, needs_embedding, stencil_symbol
 from .walls import PressureSystem
 
 
@@ -168,10 +168,7 @@ def viscous_inverse(d: Discretisation, check_tol: float = 1e-10):
     off = d.ps.ij[row.indices] - ij[c]
 
     def lam_of(theta_j, theta_i):  # indexed [j, i]: fluid particles are row-major, i fastest
-        lam = np.zeros((len(theta_j), len(theta_i)))
-        for (oi, oj), w in zip(off, row.data):  # <= 25 stencil entries, not particles
-            lam += w * np.cos(oj * theta_j)[:, None] * np.cos(oi * theta_i)[None, :]
-        return lam
+        return stencil_symbol(off[:, ::-1], row.data, theta_j, theta_i)
 
     reach = int(np.abs(off).max())
     if d.on_lattice and (reach > 1 or needs_embedding(N)):
