@@ -91,3 +91,32 @@ def test_capacitance_factor_falls_back_from_cholesky_to_lu():
     C = np.eye(4) + np.diag([2.0, 0, 0], 1) + np.diag([2.0, 0, 0], -1)
     x = _definite_factor(C)(np.ones((4, 1)))
     assert np.abs(C @ x - 1.0).max() <= 1e-14
+
+
+@pytest.mark.verification
+@pytest.mark.parametrize(
+    "keys, name",
+    [
+        ({"n": 45, "wall_method": 2}, "dst-embedded"),  # 46 = 2 x 23: a slow DST-I length
+        ({"n": 43, "wall_method": 3}, "dst-embedded"),  # its grid holds the walls: 45, 46
+        ({"n": 30, "wall_method": 2, "h_over_dx": 1.2}, "dst-embedded"),  # reach 2
+        ({"n": 31, "wall_method": 2}, "dst-transform"),  # 32: the plain transform
+    ],
+)
+def test_methods_2_and_3_ppe_by_the_embedded_sine_inverse(keys, name):
+    """The PPE of Methods 2 and 3 (zero values outside the unknowns) solved by the embedded
+    inverse where the DST-I length is slow or the stencil reaches two layers: the same
+    solution as a sparse LU of the same gauged matrix."""
+    from isph_verify.isph.lattice_solvers import gauged_solver
+    from isph_verify.isph.solve import discretise
+    from isph_verify.scene import make_scene
+
+    d, system, _ = discretise(make_scene(mode="march", **keys))
+    solve, got = system.solver(d)
+    assert got == name
+    gauge = None if system.shift_gauge else system.gauge
+    lu, lu_name = gauged_solver(system.A, gauge, None, None)
+    assert lu_name == "sparse-lu"
+    b = np.random.default_rng(6).standard_normal(system.n_eq)
+    x, y = solve(b), lu(b)
+    assert np.abs(x - y).max() <= 1e-11 * np.abs(y).max()

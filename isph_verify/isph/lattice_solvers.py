@@ -136,8 +136,20 @@ def gauged_solver(A: sp.csr_matrix, gauge: int, ij: np.ndarray | None, kind: str
 
 def _transform_solver(A: sp.csr_matrix, ij: np.ndarray, kind: str):
     """(solver, name) of the exact transform solve of A, or (None, "") when A is not
-    diagonal in it. A DCT-II grid with a slow length is embedded in a fast one
-    (``cosine_embedding``, "dct-embedded")."""
+    diagonal in it. A grid with a slow length is embedded in a fast one: the DCT-II's by
+    ``cosine_embedding`` ("dct-embedded"), the DST-I's by ``EmbeddedSineSolver``
+    ("dst-embedded"), which also inverts a stencil wider than one layer exactly."""
+    if kind == "dst":
+        n = int(ij[:, 0].max() - ij[:, 0].min() + 1)
+        order = [(EmbeddedSineSolver, "dst-embedded"), (TransformSolver, "dst-transform")]
+        if not needs_embedding(n):
+            order = order[::-1]  # a fast length: the plain transform first, then the embedding
+        for cls, name in order:
+            try:
+                return (cls(A, ij) if cls is EmbeddedSineSolver else cls(A, ij, kind)), name
+            except NotDiagonal:
+                continue
+        return None, ""
     if kind == "dct":
         from .cosine_embedding import EmbeddedCosineSolver, slow_cosine_length
 
@@ -327,3 +339,42 @@ def _definite_factor(C: np.ndarray):
             return lambda rhs: sign * cho_solve(cf, rhs, check_finite=False)
     lu = lu_factor(C, check_finite=False)
     return lambda rhs: lu_solve(lu, rhs, check_finite=False)
+
+
+class EmbeddedSineSolver:
+    """A x = b for the A of Methods 2 and 3 on the lattice (the stencil with zero values
+    outside the unknowns: DST-I-diagonal at one layer) by the capacitance-embedded inverse of
+    its stencil (``EmbeddedDirichletInverse``), for a square grid whose DST-I length is slow
+    (measured at 100 x 100: 0.44 ms a solve against the plain pair's 1.41 ms; 400 x 400:
+    6.7 against 27 ms) or a stencil of reach 2, which the plain transform cannot invert. The
+    interface of ``TransformSolver``; it checks itself against A when built."""
+
+    singular = False
+
+    def __init__(self, A: sp.csr_matrix, ij: np.ndarray, check_tol: float = 1e-9):
+        ij = ij - ij.min(axis=0)
+        Mi, Mj = (int(v) for v in ij.max(axis=0) + 1)
+        if Mi != Mj or Mi * Mj != A.shape[0]:
+            raise NotDiagonal("the embedding needs a square grid of unknowns")
+        self.n = n = Mi
+        self.shape = (n, n)
+        self.flat = ij[:, 0] * n + ij[:, 1]
+        A = sp.csr_matrix(A)
+        c = int(np.argmin(np.abs(ij[:, 0] - n // 2) + np.abs(ij[:, 1] - n // 2)))
+        row = A[c]
+        off = ij[row.indices] - ij[c]
+        reach = int(np.abs(off).max())
+        if not 1 <= reach <= 2 or n < 2 * reach + 2:
+            raise NotDiagonal("stencil reach outside 1..2, or too few unknowns")
+        self.inv = EmbeddedDirichletInverse(
+            lambda tr, tc: stencil_symbol(off, row.data, tr, tc), n, reach=reach
+        )
+        b = np.random.default_rng(1).standard_normal(A.shape[0])
+        err = np.linalg.norm(A @ self.solve(b) - b) / np.linalg.norm(b)
+        if not err < check_tol:
+            raise NotDiagonal(f"self-check residual {err:.2e}")
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        g = np.empty(self.n * self.n)
+        g[self.flat] = b
+        return self.inv.solve(g.reshape(self.n, self.n)).ravel()[self.flat]
