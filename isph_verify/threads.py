@@ -10,8 +10,8 @@ into whole 1-D transforms, so the results are the same bits with one thread or t
 
 Below ``MIN_ROWS`` rows the hand-off to the second thread (tens of microseconds) costs more
 than it saves, so small solves never use it. A study runs its cases on worker processes with
-the cores shared out (``studies.executors.threads_per_worker``: two workers on two cores get
-one thread each, as they get one BLAS thread). ``ENV`` (``ISPH_VERIFY_THREADS``) sets the number for
+the cores shared out (``per_worker``: two workers on two cores get one thread each, as they
+get one BLAS thread). ``ENV`` (``ISPH_VERIFY_THREADS``) sets the number for
 this process; unset, it is min(2, the cores this process may run on).
 """
 
@@ -90,4 +90,4 @@ def both(f, g, size: int):
 
 def fft_workers(size: int) -> int:
     """``workers`` for a scipy.fft transform of ``size`` grid points."""
-    return MAX_THREADS if parallel(size) else 1
+    return available() if parallel(size) else 1

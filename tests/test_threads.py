@@ -8,7 +8,7 @@ from isph_verify import threads
 from isph_verify.errors import InputError
 from isph_verify.isph.solve import solve
 from isph_verify.scene import make_scene
-from isph_verify.studies.executors import threads_per_worker
+from isph_verify.threads import per_worker as threads_per_worker
 
 
 @pytest.mark.parametrize(

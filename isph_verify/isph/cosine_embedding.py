@@ -38,7 +38,13 @@ import scipy.sparse as sp
 from scipy.fft import dct, dctn, idctn, next_fast_len
 
 from ..threads import fft_workers
-from .lattice_solvers import NotDiagonal, _largest_prime_factor, stencil_symbol
+from .lattice_solvers import (
+    NotDiagonal,
+    _largest_prime_factor,
+    central_stencil,
+    self_check,
+    stencil_symbol,
+)
 
 # a DCT-II length whose largest prime factor exceeds this is embedded. Measured, a transform
 # pair against the next fast length: 202 (101) 2.8 / 1.1 ms, 302 (151) 9.8 / 2.3 ms, 141 (47)
@@ -88,14 +94,12 @@ class EmbeddedCosineSolver:
         if Mi * Mj != A.shape[0]:
             raise NotDiagonal("unknowns do not fill a rectangle")
         A = sp.csr_matrix(A)
-        c = int(np.argmin(np.abs(ij[:, 0] - Mi // 2) + np.abs(ij[:, 1] - Mj // 2)))
-        row = A[c]
-        off = ij[row.indices] - ij[c]
+        off, weights = central_stencil(A, ij)
         if np.abs(off).max() > 1:
             raise NotDiagonal("the mirror lines assume a stencil of one layer")
         self.big = tuple(fast_cosine_length(m) if slow_cosine_length(m) else m for m in (Mi, Mj))
         Bi, Bj = self.big
-        lam = stencil_symbol(off, row.data, np.arange(Bi) * np.pi / Bi, np.arange(Bj) * np.pi / Bj)
+        lam = stencil_symbol(off, weights, np.arange(Bi) * np.pi / Bi, np.arange(Bj) * np.pi / Bj)
         lam[0, 0] = np.inf  # the constant: dropped (B^+)
         if np.any(lam == 0.0):
             raise NotDiagonal("zero eigenvalue")
@@ -130,19 +134,7 @@ class EmbeddedCosineSolver:
         self._cj_cols = np.ascontiguousarray(self.Cj[:, [Mj, Mj - 1]]) if self.cols_on else None
         self._ci_in = np.ascontiguousarray(self.Ci[:, :Mi])
         self._cj_in = np.ascontiguousarray(self.Cj[:, :Mj])
-        rng = np.random.default_rng(1)
-        b = rng.standard_normal(A.shape[0])
-        b -= b.mean()
-        err = np.linalg.norm(A @ self.solve(b) - b) / np.linalg.norm(b)
-        if not err < check_tol:
-            raise NotDiagonal(f"self-check residual {err:.2e}")
-
-    def _big_solve(self, F: np.ndarray) -> np.ndarray:
-        """B^+ F for fields (..., Bi, Bj)."""
-        w = fft_workers(F.size)
-        Y = dctn(F, type=2, norm="ortho", axes=(-2, -1), workers=w)
-        Y *= self.lam_inv
-        return idctn(Y, type=2, norm="ortho", axes=(-2, -1), overwrite_x=True, workers=w)
+        self_check(A, self.solve, True, check_tol)
 
     def _capacitance(self, k: int) -> np.ndarray:
         """C[p, q] = (B^+ e_q)(gamma_p) - (B^+ e_q)(mirror_p) in closed form.
@@ -209,13 +201,14 @@ class EmbeddedCosineSolver:
             # B^+ b on the lines the mirror conditions read (u0 = Ci^T Y Cj)
             d = []
             if self.rows_on:
-                two = self._ci_rows @ Y @ self._cj_in  # rows Mi, Mi - 1
+                rows_y = self._ci_rows @ Y  # rows Mi, Mi - 1 of Ci^T Y
+                two = rows_y @ self._cj_in
                 d.append(two[0] - two[1])
             if self.cols_on:
                 two = self._ci_in.T @ (Y @ self._cj_cols)  # columns Mj, Mj - 1
                 d.append(two[:, 0] - two[:, 1])
             if self.rows_on and self.cols_on:
-                u = Ci[:, [Mi, Mi - 1]].T @ Y @ Cj[:, [Mj, Mj - 1]]
+                u = rows_y @ self._cj_cols  # (Mi, Mj), (Mi - 1, Mj - 1) on the diagonal
                 d.append(np.array([u[0, 0] - u[1, 1]]))
             s = -(self._cinv @ np.concatenate(d))
             # the coefficients of R^T s, one product of rank <= 3, times lam^+, added to Y

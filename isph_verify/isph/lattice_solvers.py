@@ -39,6 +39,26 @@ def stencil_symbol(off: np.ndarray, weights: np.ndarray, ti: np.ndarray, tj: np.
     return lam
 
 
+def central_stencil(A: sp.csr_matrix, ij: np.ndarray):
+    """(offsets (k, 2), weights (k,)) of the row of A at the unknown nearest the centre of its
+    lattice (indices ``ij`` from 0): the interior stencil the transform solvers diagonalise."""
+    Mi, Mj = ij.max(axis=0) + 1
+    c = int(np.argmin(np.abs(ij[:, 0] - Mi // 2) + np.abs(ij[:, 1] - Mj // 2)))
+    row = A[c]
+    return ij[row.indices] - ij[c], row.data
+
+
+def self_check(A: sp.csr_matrix, solve, singular: bool, check_tol: float) -> None:
+    """``NotDiagonal`` unless ``solve`` inverts A on a seeded random vector (zero mean for a
+    singular A) to the relative residual ``check_tol``: every transform solver's own test."""
+    b = np.random.default_rng(1).standard_normal(A.shape[0])
+    if singular:
+        b -= b.mean()
+    err = np.linalg.norm(A @ solve(b) - b) / np.linalg.norm(b)
+    if not err < check_tol:
+        raise NotDiagonal(f"self-check residual {err:.2e}")
+
+
 class TransformSolver:
     """Solve A x = b for A diagonal in the 2-D DST-I (``kind='dst'``) or DCT-II (``'dct'``)
     basis of the lattice holding the unknowns (lattice indices ``ij``)."""
@@ -51,23 +71,15 @@ class TransformSolver:
             raise NotDiagonal("unknowns do not fill a rectangle")
         self.flat = ij[:, 0] * Mj + ij[:, 1]  # grid position of unknown k
         self.kind = kind
-        c = int(np.argmin(np.abs(ij[:, 0] - Mi // 2) + np.abs(ij[:, 1] - Mj // 2)))
-        row = A[c]
-        off = ij[row.indices] - ij[c]
-        lam = stencil_symbol(off, row.data, self._angles(Mi), self._angles(Mj))
+        off, weights = central_stencil(A, ij)
+        lam = stencil_symbol(off, weights, self._angles(Mi), self._angles(Mj))
         self.singular = kind == "dct"
         if self.singular:
             lam[0, 0] = np.inf  # the constant: dropped (zero-mean solution)
         if np.any(lam == 0.0):
             raise NotDiagonal("zero eigenvalue")
         self.lam = lam
-        rng = np.random.default_rng(1)
-        b = rng.standard_normal(A.shape[0])
-        if self.singular:
-            b -= b.mean()
-        err = np.linalg.norm(A @ self.solve(b) - b) / np.linalg.norm(b)
-        if not err < check_tol:
-            raise NotDiagonal(f"self-check residual {err:.2e}")
+        self_check(A, self.solve, self.singular, check_tol)
 
     def _angles(self, m):
         if self.kind == "dst":
@@ -360,19 +372,14 @@ class EmbeddedSineSolver:
         self.shape = (n, n)
         self.flat = ij[:, 0] * n + ij[:, 1]
         A = sp.csr_matrix(A)
-        c = int(np.argmin(np.abs(ij[:, 0] - n // 2) + np.abs(ij[:, 1] - n // 2)))
-        row = A[c]
-        off = ij[row.indices] - ij[c]
+        off, weights = central_stencil(A, ij)
         reach = int(np.abs(off).max())
         if not 1 <= reach <= 2 or n < 2 * reach + 2:
             raise NotDiagonal("stencil reach outside 1..2, or too few unknowns")
         self.inv = EmbeddedDirichletInverse(
-            lambda tr, tc: stencil_symbol(off, row.data, tr, tc), n, reach=reach
+            lambda tr, tc: stencil_symbol(off, weights, tr, tc), n, reach=reach
         )
-        b = np.random.default_rng(1).standard_normal(A.shape[0])
-        err = np.linalg.norm(A @ self.solve(b) - b) / np.linalg.norm(b)
-        if not err < check_tol:
-            raise NotDiagonal(f"self-check residual {err:.2e}")
+        self_check(A, self.solve, False, check_tol)
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         g = np.empty(self.n * self.n)

@@ -18,6 +18,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from ..errors import InputError
+from ..threads import per_worker
 from .cases import Output
 from .store import check_arrays, to_jsonable
 
@@ -37,14 +38,6 @@ def force_single_thread_env() -> list[str]:
     for v in THREAD_VARS:
         os.environ[v] = "1"
     return changed
-
-
-def threads_per_worker(workers: int) -> int:
-    """Solver threads for each of ``workers`` local workers (``threads.per_worker``). They
-    never change a result's bits, only how a case's independent products are spread."""
-    from ..threads import per_worker
-
-    return per_worker(workers)
 
 
 def _set_worker_threads(count: int) -> None:
@@ -169,7 +162,7 @@ class Processes:
             self.workers,
             mp_context=self._ctx,
             initializer=_set_worker_threads,
-            initargs=(threads_per_worker(self.workers),),
+            initargs=(per_worker(self.workers),),
         )
 
     def memory_limit_gb(self) -> float | None:
@@ -259,7 +252,7 @@ class Dask:
             from ..threads import ENV
 
             # (n_workers None: Dask starts one worker per core)
-            per = threads_per_worker(n_workers) if n_workers else 1
+            per = per_worker(n_workers) if n_workers else 1
             env[f"distributed.nanny.pre-spawn-environ.{ENV}"] = str(per)
             import logging
 
