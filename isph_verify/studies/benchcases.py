@@ -1,9 +1,11 @@
-"""Benchmark of the study engine's speed-up (``isph-verify bench report_full_jobs2_vs_serial``).
+"""Benchmarks of the study engine's speed-up (``isph-verify bench report_full_jobs2_vs_serial``,
+``trade_full_jobs2_vs_serial``, ``atlas_full_jobs2_vs_serial``).
 
-Runs ``isph-verify report --profile full`` twice from cold, serial and with ``--jobs 2``, each
-in a fresh process with its own fresh results folder, side by side in one benchmark run, and
-records both wall times and their ratio (target >= 1.6 on the 2-core machine). The machine
-may be shared and noisy: the record is what was measured, never asserted by a test.
+Runs a study (``report``, ``trade`` or ``atlas``) twice from cold, serial and with
+``--jobs 2``, each in a fresh process with its own fresh results folder, side by side in one
+benchmark run, and records both wall times and their ratio (target >= 1.6 on the 2-core
+machine). The machine may be shared and noisy: the record is what was measured, never
+asserted by a test.
 """
 
 from __future__ import annotations
@@ -20,20 +22,27 @@ from ..benchmarking import case
 TARGET_RATIO = 1.6
 
 
-def _report(folder: Path, profile: str, extra: list[str]) -> float:
+def _outputs(command: str, folder: Path) -> list[str]:
+    """The output options of ``command`` that put everything it writes under ``folder``."""
+    if command == "report":
+        return ["--out", str(folder / "index.html"), "--results", str(folder / "results")]
+    if command == "trade":
+        return ["--out", str(folder / "trade.json"), "--cases", str(folder / "cases")]
+    return ["--out", str(folder / f"{command}.json")]  # atlas: its results go beside it
+
+
+def _study(command: str, folder: Path, profile: str, extra: list[str]) -> float:
+    """Wall time of ``isph-verify COMMAND --profile PROFILE`` in a fresh process, cold."""
     t0 = time.perf_counter()
     subprocess.run(
         [
             sys.executable,
             "-m",
             "isph_verify.cli",
-            "report",
+            command,
             "--profile",
             profile,
-            "--out",
-            str(folder / "index.html"),
-            "--results",
-            str(folder / "results"),
+            *_outputs(command, folder),
             "--quiet",
             *extra,
         ],
@@ -45,13 +54,15 @@ def _report(folder: Path, profile: str, extra: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def jobs_vs_serial(profile: str) -> dict:
-    """Serial and ``--jobs 2`` wall times of a cold report of ``profile`` and their ratio."""
+def jobs_vs_serial(profile: str, command: str = "report") -> dict:
+    """Serial and ``--jobs 2`` wall times of a cold ``command`` (report, trade or atlas) of
+    ``profile`` and their ratio."""
     with tempfile.TemporaryDirectory() as tmp:
-        serial = _report(Path(tmp) / "serial", profile, [])
-        jobs2 = _report(Path(tmp) / "jobs2", profile, ["--jobs", "2"])
+        serial = _study(command, Path(tmp) / "serial", profile, [])
+        jobs2 = _study(command, Path(tmp) / "jobs2", profile, ["--jobs", "2"])
     ratio = serial / jobs2
     return {
+        "command": command,
         "profile": profile,
         "serial_s": serial,
         "jobs2_s": jobs2,
@@ -81,6 +92,26 @@ def report_full_jobs2_vs_serial():
 )
 def report_quick_jobs2_vs_serial():
     return jobs_vs_serial("quick")
+
+
+@case(
+    "trade_full_jobs2_vs_serial",
+    about="trade --profile full cold: serial against --jobs 2 (fresh processes and case "
+    "folders); issue 18: <= 30 min serially, ratio >= 1.6 on 2 cores",
+    timeout_s=2 * 3600.0,  # about 8 + 4.5 min on a quiet 2-core machine
+)
+def trade_full_jobs2_vs_serial():
+    return jobs_vs_serial("full", "trade")
+
+
+@case(
+    "atlas_full_jobs2_vs_serial",
+    about="atlas --profile full cold: serial against --jobs 2 (fresh processes and result "
+    "folders); issue 18: <= 30 min serially, ratio >= 1.6 on 2 cores",
+    timeout_s=3600.0,  # about 2.7 + 1.5 min on a quiet 2-core machine
+)
+def atlas_full_jobs2_vs_serial():
+    return jobs_vs_serial("full", "atlas")
 
 
 ADVICE_TARGETS = (1e-2, 3e-3)
