@@ -33,8 +33,9 @@ def _outputs(command: str, folder: Path) -> list[str]:
 
 def _study(command: str, folder: Path, profile: str, extra: list[str]) -> float:
     """Wall time of ``isph-verify COMMAND --profile PROFILE`` in a fresh process, cold."""
+    folder.mkdir(parents=True)  # the studies write into an existing folder only
     t0 = time.perf_counter()
-    subprocess.run(
+    done = subprocess.run(
         [
             sys.executable,
             "-m",
@@ -46,12 +47,15 @@ def _study(command: str, folder: Path, profile: str, extra: list[str]) -> float:
             "--quiet",
             *extra,
         ],
-        check=True,
         capture_output=True,
         text=True,
         env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
     )
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    if done.returncode != 0:  # the study's own one-line reason, not only its exit status
+        last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise RuntimeError(f"{command} --profile {profile} exited {done.returncode}: {last}")
+    return wall
 
 
 def jobs_vs_serial(profile: str, command: str = "report") -> dict:
