@@ -225,9 +225,14 @@ def _march_limit(out: dict, rates: dict) -> dict:
     pair = rates.get("dct_pair_102_us")
     if pair is not None and n == 100 and steps:
         # the floor of this march at its own grid length (102 = 2 3 17, not a smooth length):
-        # the imports and one measured DCT-II pair per step, every product and update free
+        # the imports and, per step, one measured DCT-II pair and the measured sparse
+        # products (when the rates have them), every elementwise update and set-up free
         lim["ppe_transforms_s"] = steps * pair * 1e-6
         lim["floor_s"] = rates["import_solver_stack_s"] + lim["ppe_transforms_s"]
+        products = rates.get("march_products_100_us")
+        if products is not None:
+            lim["products_s"] = steps * products * 1e-6
+            lim["floor_s"] += lim["products_s"]
     return lim
 
 

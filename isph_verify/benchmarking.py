@@ -194,7 +194,9 @@ def machine_rates(root: Path | None = None) -> dict:
     that stay in cache), the 2-D DST-I rate at a length that
     factors well (flops counted as 2.5 L log2 L per real FFT of length L = 2 (N + 1)), the
     median time of the march's PPE transform pair at n = 100 (a 2-D DCT-II and its inverse
-    on the 102 x 102 grid of fluid and wall particles, ``dct_pair_102_us``), and
+    on the 102 x 102 grid of fluid and wall particles, ``dct_pair_102_us``) and of its
+    sparse products there (V on u and v, D, the gradient: ``march_products_100_us``, the
+    march's own operators), and
     the whole-process time of importing what the solver needs (numpy, scipy.sparse.linalg,
     scipy.fft, scipy.spatial) and of numpy + scipy alone, and the cost of a fresh process's
     first touch of memory per 4 KiB page (200 MB; ``retouch``: the same again after freeing
@@ -235,12 +237,27 @@ def machine_rates(root: Path | None = None) -> dict:
         "    idctn(dctn(P, type=2, norm='ortho', axes=(1, 0)), type=2, norm='ortho', axes=(1, 0))\n"
         "    tp.append(time.perf_counter() - t)\n"
         "pair = float(np.median(tp))\n"
+        # the march's sparse products at n = 100 (V on u and v, D, the gradient of the
+        # implicit unknowns), with the march's own operators and work arrays
+        "from isph_verify.scene import make_scene\n"
+        "from isph_verify.isph.solve import discretise\n"
+        "from isph_verify.isph.march import MarchOperators\n"
+        "d, system, _ = discretise(make_scene(n=100, mode='march'))\n"
+        "ops = MarchOperators(d, system); u = np.random.rand(2 * d.nF); tq = []\n"
+        "x = np.random.rand(system.n_eq)\n"
+        "for _ in range(300):\n"
+        "    t = time.perf_counter()\n"
+        "    ops.V.matvec(u, out=ops._t); ops.D.matvec(u, out=ops._rhs)\n"
+        "    ops.GT.matvec(x, out=ops._grad)\n"
+        "    tq.append(time.perf_counter() - t)\n"
+        "products = float(np.median(tq))\n"
         "pages = 2e8 / 4096\n"
         "print(json.dumps({'bandwidth_gb_s': bw / 1e9, 'cache_bandwidth_gb_s': bwc / 1e9,\n"
         "                  'dst_gflops': fl / min(ts) / 1e9,\n"
         "                  'first_touch_us_per_page': cold / pages * 1e6,\n"
         "                  'retouch_us_per_page': warm / pages * 1e6,\n"
-        "                  'dct_pair_102_us': pair * 1e6}))\n"
+        "                  'dct_pair_102_us': pair * 1e6,\n"
+        "                  'march_products_100_us': products * 1e6}))\n"
     )
     root = Path(root or PACKAGE_ROOT)
     _, out, _, _, _ = _run_measured([sys.executable, "-c", code], root, None, 300)

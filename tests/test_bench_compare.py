@@ -66,11 +66,15 @@ def test_limit_counts_transforms_and_traffic():
     assert lim["limit_s"] == pytest.approx(0.5 + traffic / 1e10 + 10 * 4 * _dst_flops(100) / 2e9)
 
 
-def test_march_floor_is_the_imports_plus_one_measured_transform_pair_per_step():
+def test_march_floor_is_the_imports_plus_the_measured_transforms_and_products_per_step():
     out = {"info": {"pairs": 10**5, "fluid": 10**4}, "steps": 12412}
     lim = _march_limit(out, {**RATES, "dct_pair_102_us": 200.0})
     assert lim["ppe_transforms_s"] == pytest.approx(12412 * 200e-6)
     assert lim["floor_s"] == pytest.approx(0.5 + 12412 * 200e-6)
+    # with the products measured too, each step costs at least both
+    both = _march_limit(out, {**RATES, "dct_pair_102_us": 200.0, "march_products_100_us": 90.0})
+    assert both["products_s"] == pytest.approx(12412 * 90e-6)
+    assert both["floor_s"] == pytest.approx(0.5 + 12412 * 290e-6)
     # another grid: the pair was measured at 102 x 102 only, so no floor is claimed
     other = _march_limit({"info": {"pairs": 10**5, "fluid": 40**2}, "steps": 10}, {**RATES})
     assert "floor_s" not in other and other["limit_s"] > 0.5
@@ -110,6 +114,9 @@ def test_compare_runs_both_revisions_and_writes_the_ratio(tmp_path):
     assert all(math.isfinite(t) and t > 0 for t in touch)
     # a 2-D DCT-II pair of 102 x 102 (2 x 102 transforms of length 102 each way) takes time
     assert math.isfinite(rec["rates"]["dct_pair_102_us"]) and rec["rates"]["dct_pair_102_us"] > 1
+    # four banded products of 10^4 rows with 9-18 diagonals take at least a microsecond
+    products = rec["rates"]["march_products_100_us"]
+    assert math.isfinite(products) and products > 1
 
 
 def test_timeout_kills_the_whole_process_group(tmp_path):

@@ -29,7 +29,9 @@ def add_parser(sub) -> None:
         "errors against the FEM reference, cost per case; reuses "
         "finished cases on rerun.",
     )
-    p.add_argument("--profile", default="quick", help="quick (~25 s cold) or full (~8 min cold, serially)")
+    p.add_argument(
+        "--profile", default="quick", help="quick (~25 s cold) or full (~8 min serially)"
+    )
     p.add_argument("--out", default=DEFAULT_OUT, help=f"trade JSON (default {DEFAULT_OUT})")
     p.add_argument(
         "--cases",
