@@ -142,3 +142,26 @@ def test_timeout_kills_the_whole_process_group(tmp_path):
     status = Path(f"/proc/{pid}/status")
     alive = status.exists() and "\nState:\tZ" not in status.read_text()
     assert not alive
+
+
+@pytest.mark.parametrize("command", ["report", "trade", "atlas"])
+def test_study_speedup_cases_keep_every_output_in_their_own_folder(tmp_path, command):
+    """The jobs-2-against-serial cases run each study cold into a fresh folder: every output
+    option of the command must point inside it (a path outside would make the second run
+    warm: the trade and the atlas reuse finished cases)."""
+    from isph_verify.studies.benchcases import _outputs
+
+    args = _outputs(command, tmp_path / "serial")
+    paths = [Path(a) for a in args if not a.startswith("--")]
+    assert len(paths) == len(args) // 2 >= 1
+    assert all(p.parent == tmp_path / "serial" for p in paths)
+
+
+def test_a_failed_study_run_reports_the_studys_own_message(tmp_path):
+    """A study that exits 2 must fail the benchmark case with its one-line reason, never
+    record a wall time (the bench would otherwise report the time of a refusal)."""
+    from isph_verify.studies.benchcases import _study
+
+    with pytest.raises(RuntimeError, match=r"exited 2: .*--profile: unknown 'nosuch'"):
+        _study("atlas", tmp_path / "x", "nosuch", [])
+    assert (tmp_path / "x").is_dir()  # the folder the study was given existed
