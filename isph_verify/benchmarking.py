@@ -194,9 +194,9 @@ def machine_rates(root: Path | None = None) -> dict:
     that stay in cache), the 2-D DST-I rate at a length that
     factors well (flops counted as 2.5 L log2 L per real FFT of length L = 2 (N + 1)), the
     median time of the march's PPE transform pair at n = 100 (a 2-D DCT-II and its inverse
-    on the 102 x 102 grid of fluid and wall particles, ``dct_pair_102_us``) and of its
-    sparse products there (V on u and v, D, the gradient: ``march_products_100_us``, the
-    march's own operators), and
+    on the 102 x 102 grid of fluid and wall particles, called as the march calls them,
+    ``dct_pair_102_us``) and of its sparse products there (V on u and v, D, the gradient:
+    ``march_products_100_us``; the march's own operators), and
     the whole-process time of importing what the solver needs (numpy, scipy.sparse.linalg,
     scipy.fft, scipy.spatial) and of numpy + scipy alone, and the cost of a fresh process's
     first touch of memory per 4 KiB page (200 MB; ``retouch``: the same again after freeing
@@ -229,20 +229,19 @@ def machine_rates(root: Path | None = None) -> dict:
         "    t = time.perf_counter(); dstn(X, type=1, axes=(0, 1))\n"
         "    ts.append(time.perf_counter() - t)\n"
         "L = 1024; fl = 2 * 2 * 511 * 2.5 * L * np.log2(L)\n"
-        # the march's PPE solve at n = 100: a DCT-II pair of its 102 x 102 grid (102 = 2 3 17)
-        "from scipy.fft import dctn, idctn\n"
-        "P = np.random.rand(102, 102); tp = []\n"
-        "for _ in range(300):\n"
-        "    t = time.perf_counter()\n"
-        "    idctn(dctn(P, type=2, norm='ortho', axes=(1, 0)), type=2, norm='ortho', axes=(1, 0))\n"
-        "    tp.append(time.perf_counter() - t)\n"
-        "pair = float(np.median(tp))\n"
-        # the march's sparse products at n = 100 (V on u and v, D, the gradient of the
-        # implicit unknowns), with the march's own operators and work arrays
+        # the march at n = 100: its own PPE transform pair (a DCT-II and its inverse on the
+        # 102 x 102 grid, 102 = 2 3 17, as the march calls them) and its sparse products (V
+        # on u and v, D, the gradient of the implicit unknowns), with its own operators
         "from isph_verify.scene import make_scene\n"
         "from isph_verify.isph.solve import discretise\n"
-        "from isph_verify.isph.march import MarchOperators\n"
+        "from isph_verify.isph.march import MarchOperators, step_solver\n"
         "d, system, _ = discretise(make_scene(n=100, mode='march'))\n"
+        "ppe = step_solver(d, system)[0]\n"
+        "P = np.random.rand(*ppe.grid.shape); tp = []\n"
+        "for _ in range(300):\n"
+        "    t = time.perf_counter(); ppe._dct(ppe._dct(P, 2), 3)\n"
+        "    tp.append(time.perf_counter() - t)\n"
+        "pair = float(np.median(tp))\n"
         "ops = MarchOperators(d, system); u = np.random.rand(2 * d.nF); tq = []\n"
         "x = np.random.rand(system.n_eq)\n"
         "for _ in range(300):\n"

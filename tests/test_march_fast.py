@@ -101,6 +101,22 @@ def test_method_1_solve_is_the_gauged_solver_bit_for_bit():
     assert not isinstance(mm.step_solver(d2, system2)[0], mm.CosinePPE)
 
 
+def test_method_1_solve_without_the_private_dct_kernel_is_the_same_bits():
+    """CosinePPE calls pocketfft's kernel directly (scipy.fft.dctn's dispatch was 20 us of a
+    75 us transform at 102 x 102); a scipy without that private name gets the public dctn:
+    the same bits either way, and the same as the gauged solver."""
+    d, system, _ = discretise(make_scene(n=22, mode="march"))
+    fast, _ = mm.step_solver(d, system)
+    assert isinstance(fast, mm.CosinePPE) and fast._kernel is not None
+    public = mm.CosinePPE(fast.ts, system.gauge, min(d.nF, system.n_eq))
+    public._kernel = None
+    solve = system.solver(d)[0]
+    b = np.random.default_rng(4).standard_normal(system.n_eq)
+    b[system.gauge] = 0.3
+    want = solve(b)
+    assert np.array_equal(fast(b.copy()), want) and np.array_equal(public(b.copy()), want)
+
+
 @pytest.mark.parametrize(
     "params", [dict(n=12), dict(n=12, wall_method=2), dict(n=10, h_over_dx=1.2)]
 )

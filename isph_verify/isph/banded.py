@@ -31,6 +31,13 @@ class BandedMatrix:
     def __init__(self, band: sp.dia_matrix | None, rest: sp.csr_matrix):
         self.band, self.rest = band, rest
         self.shape = rest.shape
+        # the kernels' arguments, formed once: a march step calls this four times, and at
+        # 100 x 100 forming them per call was 9 us of each call's 45 us
+        self._rest = (
+            (rest.shape[0], rest.shape[1], rest.indptr, rest.indices, rest.data)
+            if rest.nnz
+            else None
+        )
         if band is not None:
             self.offsets = band.offsets.astype(rest.indices.dtype)
             self.diags = np.ascontiguousarray(band.data)
@@ -39,6 +46,12 @@ class BandedMatrix:
             k = int(self.offsets[0])
             self.r0 = max(0, -k)
             self.r1 = max(self.r0, min(m, n - k, self.diags.shape[1] - k))
+            nd, L = self.diags.shape
+            self._first = (
+                self.diags[0, self.r0 + k : self.r1 + k],
+                slice(self.r0 + k, self.r1 + k),
+            )
+            self._dia = (m, n, nd - 1, L, self.offsets[1:], self.diags[1:])
 
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """y = M x into ``out`` (contiguous float64, overwritten) or a new array."""
@@ -54,16 +67,14 @@ class BandedMatrix:
         if self.band is None:
             y.fill(0.0)
         else:
-            r0, r1, k = self.r0, self.r1, int(self.offsets[0])
+            r0, r1 = self.r0, self.r1
             y[:r0] = 0.0
             y[r1:] = 0.0
-            np.multiply(self.diags[0, r0 + k : r1 + k], x[r0 + k : r1 + k], out=y[r0:r1])
-            m, n = self.band.shape
-            nd, L = self.diags.shape
-            dia_matvec(m, n, nd - 1, L, self.offsets[1:], self.diags[1:], x, y)
-        r = self.rest
-        if r.nnz:
-            csr_matvec(r.shape[0], r.shape[1], r.indptr, r.indices, r.data, x, y)
+            d0, xs = self._first
+            np.multiply(d0, x[xs], out=y[r0:r1])
+            dia_matvec(*self._dia, x, y)
+        if self._rest is not None:
+            csr_matvec(*self._rest, x, y)
         return y
 
     def _public_matvec(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:

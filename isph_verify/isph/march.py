@@ -70,6 +70,7 @@ class MarchOperators:
         # the walls' and body force's few nonzeros: adding the zeros elsewhere changes no bit
         self._f_at = np.flatnonzero(self.forcing)
         self._w_at = np.flatnonzero(self.div_wall)
+        self._f_val, self._w_val = self.forcing[self._f_at], self.div_wall[self._w_at]
         # work arrays of ``step`` (a step allocates only what it returns)
         self._t = np.empty(2 * nF)
         self._us = np.empty(2 * nF)
@@ -104,10 +105,25 @@ class CosinePPE:
                 self.block, self.m = (slice(j0, j1 + 1), slice(i0, i1 + 1)), n_block
                 self.block_shape = (j1 - j0 + 1, i1 - i0 + 1)
         self.rest = flat[self.m :]
+        try:  # the kernel behind scipy.fft.dctn (private API; same bits: ``step_solver``)
+            from scipy.fft._pocketfft.pypocketfft import dct
+        except ImportError:  # a scipy without it: the public transforms
+            dct = None
+        self._kernel = dct
+
+    def _dct(self, grid: np.ndarray, kind: int) -> np.ndarray:
+        """The orthonormal DCT of ``kind`` (2, or 3 = the inverse of 2) of the grid, in place,
+        over axes (1, 0): pocketfft's kernel, which ``scipy.fft.dctn`` calls with these
+        arguments after its dispatch and argument checks (20 us of a 75 us transform at
+        102 x 102, twice a step); the public call where the kernel is not importable."""
+        if self._kernel is None:
+            from scipy.fft import dctn, idctn
+
+            f = dctn if kind == 2 else idctn
+            return f(grid, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        return self._kernel(grid, kind, (1, 0), 1, grid, 1)  # inorm 1: "ortho"
 
     def __call__(self, b: np.ndarray) -> np.ndarray:
-        from scipy.fft import dctn, idctn
-
         g, level, m = self.gauge, b[self.gauge], self.m
         b[g] = 0.0
         b[g] = -b.sum()
@@ -115,9 +131,9 @@ class CosinePPE:
         if self.block is not None:
             grid[self.block] = b[:m].reshape(self.block_shape)
         grid.reshape(-1)[self.rest] = b[m:]
-        xh = dctn(grid, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        xh = self._dct(grid, 2)
         np.divide(xh, self.lam, out=xh)
-        x = idctn(xh, type=2, norm="ortho", axes=(1, 0), overwrite_x=True)
+        x = self._dct(xh, 3)  # the inverse of the orthonormal DCT-II
         y = np.empty_like(b)
         if self.block is not None:
             y[:m].reshape(self.block_shape)[...] = x[self.block]
@@ -193,12 +209,12 @@ def step(
     # in place, in the order of u + dt * (V u + f) and (D u* + div_wall) / dt: same bits
     t = ops.V.matvec(u, out=ops._t)
     if not homogeneous:
-        t[ops._f_at] += ops.forcing[ops._f_at]
+        t[ops._f_at] += ops._f_val
     np.multiply(t, dt, out=t)
     us = np.add(u, t, out=ops._us)  # [6]-[7]
     rhs = ops.D.matvec(us, out=ops._rhs)
     if not homogeneous:
-        rhs[ops._w_at] += ops.div_wall[ops._w_at]
+        rhs[ops._w_at] += ops._w_val
     np.divide(rhs, dt, out=rhs)  # [9] source
     if ops.null is not None:
         from .incompatibility import project
