@@ -9,7 +9,7 @@ side, interleaved in fresh processes, and reports the ratio.
 
 from __future__ import annotations
 
-from .benchmarking import CASES, _load_cases, run_case
+from .benchmarking import CASES, _load_cases
 from .errors import InputError, NumericalError
 from .provenance import provenance, write_json
 
@@ -34,7 +34,8 @@ def add_parser(sub):
         "--repeat",
         type=int,
         default=1,
-        help="runs per case and side with --compare, the fastest kept (1..20)",
+        help="runs per case (and side, with --compare), the fastest kept (1..20); a case "
+        "relative to an import is run beside as many imports",
     )
     p.set_defaults(func=run)
 
@@ -59,7 +60,7 @@ def _fmt(rec: dict) -> str:
 
 
 def run(args) -> int:
-    from .benchmarking import compare, machine_rates, relative_targets
+    from .benchmarking import compare, machine_rates, relative_targets, run_beside_rate
     from .provenance import validate_output
 
     _load_cases()
@@ -93,7 +94,7 @@ def run(args) -> int:
     print("rates: " + ", ".join(f"{k} {v:.3g}" for k, v in rates.items()), flush=True)
     records = []
     for n in names:
-        rec = run_case(n, rates=rates)
+        rec = run_beside_rate(n, rates, args.repeat)
         records.append(rec)
         relative_targets(records, rates)
         print(f"{n:22s} {_fmt(rec)}", flush=True)

@@ -180,7 +180,8 @@ def relative_targets(records: list, rates: dict | None) -> list:
         if c is None or c.target_rel is None or "error" in r:
             continue
         key, factor = c.target_rel
-        base = (rates or {}).get(key, walls.get(key))
+        # a rate measured beside the case (``run_beside_rate``) before the one of the run
+        base = r.get("rate_beside", {}).get(key, (rates or {}).get(key, walls.get(key)))
         if base is None:
             continue
         r["target_rel"] = {"of": key, "factor": factor, "base_s": base, "ratio": r["wall_s"] / base}
@@ -261,15 +262,46 @@ def machine_rates(root: Path | None = None) -> dict:
     root = Path(root or PACKAGE_ROOT)
     _, out, _, _, _ = _run_measured([sys.executable, "-c", code], root, None, 300)
     rates = json.loads(out.strip().splitlines()[-1])
-    imports = "import numpy, scipy.sparse.linalg, scipy.fft, scipy.spatial"
-    rates["import_solver_stack_s"] = min(
-        _run_measured([sys.executable, "-c", imports], root, None, 60)[3] for _ in range(3)
-    )
-    rates["import_numpy_scipy_s"] = min(
-        _run_measured([sys.executable, "-c", "import numpy, scipy"], root, None, 60)[3]
-        for _ in range(3)
-    )
+    for key in IMPORTS:
+        rates[key] = import_time(key, root)
     return rates
+
+
+# the import rates: what a fresh interpreter imports for each
+IMPORTS = {
+    "import_solver_stack_s": "import numpy, scipy.sparse.linalg, scipy.fft, scipy.spatial",
+    "import_numpy_scipy_s": "import numpy, scipy",
+}
+
+
+def import_time(key: str, root: Path | None = None, repeat: int = 3) -> float:
+    """The fastest of ``repeat`` fresh interpreters importing ``IMPORTS[key]``."""
+    root = Path(root or PACKAGE_ROOT)
+    return min(
+        _run_measured([sys.executable, "-c", IMPORTS[key]], root, None, 60)[3]
+        for _ in range(repeat)
+    )
+
+
+def run_beside_rate(name: str, rates: dict, repeat: int = 1) -> dict:
+    """``run_case`` ``repeat`` times, the fastest kept; for a case whose target is relative to
+    an import rate (``run_100``), that import is measured before each run too, and the
+    fastest of those is recorded as ``rate_beside``: the host's speed drifts within minutes
+    here (the solver-stack import read 0.42-0.86 s in one session), so a rate measured at the
+    start of a long bench does not describe the minute of a case at its end."""
+    c = CASES[name]
+    key = c.target_rel[0] if c.target_rel and c.target_rel[0] in IMPORTS else None
+    runs, beside = [], []
+    for _ in range(repeat):
+        if key is not None:
+            beside.append(import_time(key, repeat=1))
+        runs.append(run_case(name, rates=rates))
+    ok = [r for r in runs if "error" not in r]
+    rec = min(ok, key=lambda r: r["wall_s"]) if ok else runs[0]
+    rec["runs_s"] = [r["wall_s"] for r in ok]
+    if key is not None:
+        rec["rate_beside"] = {key: min(beside), "samples_s": beside}
+    return rec
 
 
 def compare(rev: str, names, repeat: int = 1, timeout: float = 1800.0) -> dict:

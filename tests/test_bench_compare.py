@@ -54,6 +54,29 @@ def test_relative_targets_judge_against_the_same_run():
     assert recs[2]["meets_target"] is True  # 0.79 <= 1.6 x 0.5
 
 
+def test_an_import_measured_beside_the_case_is_its_base():
+    """The run's own import rate (0.5 s here) is replaced by the one measured beside the case:
+    0.79 s is within 1.6 x 0.5 s but not within 1.6 x 0.45 s."""
+    benchmarking._load_cases()
+    rec = {"case": "run_100", "wall_s": 0.79, "meets_target": True}
+    rec["rate_beside"] = {"import_solver_stack_s": 0.45, "samples_s": [0.45]}
+    benchmarking.relative_targets([rec], RATES)
+    assert rec["target_rel"]["base_s"] == 0.45 and rec["meets_target"] is False
+
+
+def test_run_beside_rate_measures_the_import_before_each_run():
+    benchmarking._load_cases()
+    rec = benchmarking.run_beside_rate("run_100", {**RATES}, repeat=2)
+    assert "error" not in rec and len(rec["runs_s"]) == 2
+    assert rec["wall_s"] == min(rec["runs_s"])
+    samples = rec["rate_beside"]["samples_s"]
+    assert len(samples) == 2 and all(math.isfinite(t) and t > 0 for t in samples)
+    assert rec["rate_beside"]["import_solver_stack_s"] == min(samples)
+    # a case without an import-relative target runs without imports beside it
+    other = benchmarking.run_beside_rate("steady_n10", {**RATES})
+    assert "rate_beside" not in other and len(other["runs_s"]) == 1
+
+
 def test_limit_counts_transforms_and_traffic():
     # 2-D DST-I of 511 x 511: 1022 real FFTs of length 1024, 2.5 L log2 L = 25600 flops each
     assert _dst_flops(511) == pytest.approx(1022 * 25600)
