@@ -210,7 +210,7 @@ def machine_rates(root: Path | None = None) -> dict:
     ``run --n 400`` (four interleaved pairs), so it is not what the case waits for."""
     code = (
         "import time, json, numpy as np\n"
-        "from scipy.fft import dstn\n"
+        "from scipy.fft import dctn, dstn, idctn\n"
         # first touch of 200 MB by a fresh process, then the same again after freeing it
         "t = time.perf_counter(); f = np.ones(25 * 10**6); cold = time.perf_counter() - t\n"
         "del f\n"
@@ -238,9 +238,12 @@ def machine_rates(root: Path | None = None) -> dict:
         "from isph_verify.isph.march import MarchOperators, step_solver\n"
         "d, system, _ = discretise(make_scene(n=100, mode='march'))\n"
         "ppe = step_solver(d, system)[0]\n"
-        "P = np.random.rand(*ppe.grid.shape); tp = []\n"
+        "P = np.random.rand(102, 102); tp = []\n"
+        # the public pair if the march does not keep its grid (a scipy whose kernel differs)
+        "fwd = getattr(ppe, '_dct', lambda g, k: (dctn if k == 2 else idctn)(g, type=2,\n"
+        "              norm='ortho', axes=(1, 0), overwrite_x=True))\n"
         "for _ in range(300):\n"
-        "    t = time.perf_counter(); ppe._dct(ppe._dct(P, 2), 3)\n"
+        "    t = time.perf_counter(); fwd(fwd(P, 2), 3)\n"
         "    tp.append(time.perf_counter() - t)\n"
         "pair = float(np.median(tp))\n"
         "ops = MarchOperators(d, system); u = np.random.rand(2 * d.nF); tq = []\n"
