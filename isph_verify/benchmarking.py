@@ -189,6 +189,13 @@ def relative_targets(records: list, rates: dict | None) -> list:
     return records
 
 
+# the import rates: what a fresh interpreter imports for each
+IMPORTS = {
+    "import_solver_stack_s": "import numpy, scipy.sparse.linalg, scipy.fft, scipy.spatial",
+    "import_numpy_scipy_s": "import numpy, scipy",
+}
+
+
 def machine_rates(root: Path | None = None) -> dict:
     """Rates of this machine for the limit estimates, measured in a fresh process: memory
     bandwidth (streaming c = a + b over 3 x 64 MB; over 3 x 1 MB, repeated, for working sets
@@ -270,13 +277,6 @@ def machine_rates(root: Path | None = None) -> dict:
     return rates
 
 
-# the import rates: what a fresh interpreter imports for each
-IMPORTS = {
-    "import_solver_stack_s": "import numpy, scipy.sparse.linalg, scipy.fft, scipy.spatial",
-    "import_numpy_scipy_s": "import numpy, scipy",
-}
-
-
 def import_time(key: str, root: Path | None = None, repeat: int = 3) -> float:
     """The fastest of ``repeat`` fresh interpreters importing ``IMPORTS[key]``."""
     root = Path(root or PACKAGE_ROOT)
@@ -290,7 +290,7 @@ def run_beside_rate(name: str, rates: dict, repeat: int = 1) -> dict:
     """``run_case`` ``repeat`` times, the fastest kept; for a case whose target is relative to
     an import rate (``run_100``), that import is measured before each run too, and the
     fastest of those is recorded as ``rate_beside``: the host's speed drifts within minutes
-    here (the solver-stack import read 0.42-0.86 s in one session), so a rate measured at the
+    here (the solver-stack import read 0.39-0.86 s in one session), so a rate measured at the
     start of a long bench does not describe the minute of a case at its end."""
     c = CASES[name]
     key = c.target_rel[0] if c.target_rel and c.target_rel[0] in IMPORTS else None
