@@ -9,7 +9,7 @@ side, interleaved in fresh processes, and reports the ratio.
 
 from __future__ import annotations
 
-from .benchmarking import CASES, _load_cases
+from .benchmarking import CASES, _load_cases, run_beside_rate
 from .errors import InputError, NumericalError
 from .provenance import provenance, write_json
 
@@ -60,7 +60,7 @@ def _fmt(rec: dict) -> str:
 
 
 def run(args) -> int:
-    from .benchmarking import compare, machine_rates, relative_targets, run_beside_rate
+    from .benchmarking import compare, machine_rates, relative_targets
     from .provenance import validate_output
 
     _load_cases()

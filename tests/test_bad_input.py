@@ -79,7 +79,7 @@ def _patch(monkeypatch, what: str | None) -> None:
     elif what == "bench":
         from isph_verify import bench
 
-        monkeypatch.setattr(bench, "run_case", _sentinel)
+        monkeypatch.setattr(bench, "run_beside_rate", _sentinel)  # the cases' runner
     elif what == "fem":
         from isph_verify.fem import stokes
 
