@@ -166,6 +166,10 @@ def test_run_imports_nothing_it_does_not_use(tmp_path):
     ).stdout.split()
     loaded = [m for m in out if m.startswith(FORBIDDEN_ON_RUN)]
     assert loaded == []
+    # a steady run never marches: the march, its banded products and the stability guard
+    # stay unloaded (about 25 ms of a 0.6 s run --n 100)
+    march = ("isph_verify.isph.march", "isph_verify.isph.banded", "isph_verify.isph.stability")
+    assert [m for m in out if m in march] == []
 
 
 @pytest.mark.parametrize("command", ["plan", "taylor"])

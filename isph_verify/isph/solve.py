@@ -19,8 +19,6 @@ from ..scene import Scene
 from . import sampling
 from ..fields import centreline_points, centreline_record
 from .discretisation import Discretisation, build
-from .march import march
-from .stability import check_time_step, predicted_max_courant
 from .steady import solve_steady
 from .walls import system_for
 
@@ -107,6 +105,9 @@ def solve(scene: Scene, discretisation=None) -> Solution:
     }
     history = []
     if scene.mode == "march":
+        from .march import march  # lazy: a steady run never marches (25 ms of its imports)
+        from .stability import check_time_step, predicted_max_courant
+
         t2 = time.perf_counter()
         info["stability"] = check_time_step(d, scene.courant, system)
         timings["stability_s"] = time.perf_counter() - t2
