@@ -286,6 +286,11 @@ def import_time(key: str, root: Path | None = None, repeat: int = 3) -> float:
     )
 
 
+def _fastest(runs: list) -> dict:
+    """The fastest record of ``runs`` that did not fail (the first, an error, if all did)."""
+    return min((r for r in runs if "error" not in r), key=lambda r: r["wall_s"], default=runs[0])
+
+
 def run_beside_rate(name: str, rates: dict, repeat: int = 1) -> dict:
     """``run_case`` ``repeat`` times, the fastest kept; for a case whose target is relative to
     an import rate (``run_100``), that import is measured before each run too, and the
@@ -299,9 +304,8 @@ def run_beside_rate(name: str, rates: dict, repeat: int = 1) -> dict:
         if key is not None:
             beside.append(import_time(key, repeat=1))
         runs.append(run_case(name, rates=rates))
-    ok = [r for r in runs if "error" not in r]
-    rec = min(ok, key=lambda r: r["wall_s"]) if ok else runs[0]
-    rec["runs_s"] = [r["wall_s"] for r in ok]
+    rec = _fastest(runs)
+    rec["runs_s"] = [r["wall_s"] for r in runs if "error" not in r]
     if key is not None:
         rec["rate_beside"] = {key: min(beside), "samples_s": beside}
     return rec
@@ -340,14 +344,7 @@ def compare(rev: str, names, repeat: int = 1, timeout: float = 1800.0) -> dict:
                     order = ((PACKAGE_ROOT, this), (other, that))
                     for root, sink in order if k % 2 == 0 else order[::-1]:
                         sink.append(run_case(name, timeout, root, rates))
-                best_a, best_b = (
-                    min(
-                        (r for r in side if "error" not in r),
-                        key=lambda r: r["wall_s"],
-                        default=side[0],
-                    )
-                    for side in (this, that)
-                )
+                best_a, best_b = _fastest(this), _fastest(that)
                 ratio = (
                     best_a["wall_s"] / best_b["wall_s"]
                     if "error" not in best_a and "error" not in best_b

@@ -153,12 +153,15 @@ def _transform_solver(A: sp.csr_matrix, ij: np.ndarray, kind: str):
     ("dst-embedded"), which also inverts a stencil wider than one layer exactly."""
     if kind == "dst":
         n = int(ij[:, 0].max() - ij[:, 0].min() + 1)
-        order = [(EmbeddedSineSolver, "dst-embedded"), (TransformSolver, "dst-transform")]
+        order = [
+            (lambda: EmbeddedSineSolver(A, ij), "dst-embedded"),
+            (lambda: TransformSolver(A, ij, kind), "dst-transform"),
+        ]
         if not needs_embedding(n):
             order = order[::-1]  # a fast length: the plain transform first, then the embedding
-        for cls, name in order:
+        for make, name in order:
             try:
-                return (cls(A, ij) if cls is EmbeddedSineSolver else cls(A, ij, kind)), name
+                return make(), name
             except NotDiagonal:
                 continue
         return None, ""

@@ -59,6 +59,7 @@ NaN too. NaN compares false, so every check ``value <= target`` fails (``passes`
 from __future__ import annotations
 
 import re
+from functools import cached_property
 
 import numpy as np
 
@@ -96,18 +97,14 @@ class Distances:
 
     def __init__(self, x: np.ndarray):
         self.x = x
-        self._corner: np.ndarray | None = None
-        self._wall: np.ndarray | None = None
 
+    @cached_property
     def corner(self) -> np.ndarray:
-        if self._corner is None:
-            self._corner = corner_distance(self.x)
-        return self._corner
+        return corner_distance(self.x)
 
+    @cached_property
     def wall(self) -> np.ndarray:
-        if self._wall is None:
-            self._wall = wall_distance(self.x)
-        return self._wall
+        return wall_distance(self.x)
 
 
 def _distances(x: np.ndarray, dist: Distances | None) -> Distances:
@@ -134,8 +131,8 @@ def regions(
     """
     dist = _distances(x, dist)
     rc = radius if radius > 0 else DEFAULT_CORNER_RADIUS
-    corner = dist.corner() < rc * EDGE
-    wall = ~corner & (dist.wall() < WALL_BAND_OVER_H * h * EDGE)
+    corner = dist.corner < rc * EDGE
+    wall = ~corner & (dist.wall < WALL_BAND_OVER_H * h * EDGE)
     return {"interior": ~corner & ~wall, "wall": wall, "corner": corner}
 
 
@@ -145,7 +142,7 @@ def kept(
     """The particles a field metric averages over (module docstring)."""
     dist = _distances(x, dist)
     if region is None:
-        return dist.corner() >= radius * EDGE if radius > 0 else np.ones(len(x), bool)
+        return dist.corner >= radius * EDGE if radius > 0 else np.ones(len(x), bool)
     return regions(x, h, radius, dist)[region]
 
 
@@ -203,7 +200,7 @@ def _field(comp: str, corrected: bool = False):
                 raise InputError("field_p: needs the Taylor pressure factor (kernel, h/dx, eta)")
             vals = vals / float(pressure_factor)
         dist = _distances(x, dist)
-        masked = dist.corner() >= radius * EDGE
+        masked = dist.corner >= radius * EDGE
         sel = kept(x, h, radius, region, dist)[masked]
         ref = np.asarray(reference.evaluate(x[masked])[2], float)
         a = vals[masked]
